@@ -260,7 +260,7 @@ def format_solver_table(rows: Sequence[SolverRow]) -> str:
 
 
 def write_solver_results(runs: Sequence[SolverRun], out: Path, meta: dict) -> list[Path]:
-    """solvers.json, solvers.csv and Fig. 9 (mean fitness curves with bands) in ``out``."""
+    """solvers.json, solvers.csv and Fig. 9 (median fitness, interquartile bands) in ``out``."""
     from suav_sitl import plots
 
     out.mkdir(parents=True, exist_ok=True)
