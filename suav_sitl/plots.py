@@ -130,10 +130,11 @@ def plot_top_view(scenario: Scenario, plans: Mapping[str, Plan], path: str | Pat
 
 
 def top_view_figure(scenario: Scenario, plans: Mapping[str, Plan]) -> Figure:
-    """The top view of ``plot_top_view`` as a figure (Fig. 7b).
+    """The top view of ``plot_top_view`` as a figure (Fig. 7's top view).
 
-    A single plan is coloured by sunlit and shaded steps; several plans get one colour each,
-    with their steps in building shadow marked by dots (one legend entry names them).
+    A single plan is coloured by sunlit and shaded steps; several plans (Fig. 7) get one
+    colour each, with their steps in building shadow marked by dots, and the legend names the
+    marks and the shadow regions.
     """
     fig, ax = plt.subplots(figsize=(7.5, 7.5))
     draw_city(ax, scenario)
@@ -142,13 +143,14 @@ def top_view_figure(scenario: Scenario, plans: Mapping[str, Plan]) -> Figure:
         _shadow_coloured_path(ax, plan)
         ax.plot([], [], color=SUNLIT, lw=2.5, label=f"{label}: sunlit")
         ax.plot([], [], color=SHADED, lw=2.5, label=f"{label}: in shadow")
+        ax.legend(loc="lower right", fontsize=8)
     else:
         for colour, (label, plan) in zip(cycle(FRAMEWORK_COLOURS), plans.items()):
             ax.plot(plan.y, plan.x, color=colour, lw=2, label=label, zorder=4)
             shaded = plan.shadow.astype(bool)
             ax.plot(plan.y[shaded], plan.x[shaded], color=colour, zorder=4, **SHADED_STEP)
         ax.plot([], [], color="#bbbbbb", label=SHADED_STEP_LABEL, **SHADED_STEP)
-    _legend_with_shadow_region(ax, scenario, SHADOW_FILL, 0.55, loc="lower right")
+        _legend_with_shadow_region(ax, scenario, SHADOW_FILL, 0.55, loc="lower right")
     return fig
 
 
