@@ -102,8 +102,12 @@ MID_FLIGHT = (0.4, 0.6)
 def _time_panel(log: FlightLog | None) -> rrb.TimePanel:
     """The time panel on ``sim_time``, playing a loop over the middle of the flight.
 
-    Rerun 0.41's blueprint cannot place the time cursor itself; a selection with
-    ``loop_mode="selection"`` and ``play_state="playing"`` brings the cursor into it at once.
+    Rerun 0.41's blueprint cannot place the time cursor itself: ``TimePanelBlueprint`` holds
+    only ``state``, ``timeline``, ``playback_speed``, ``fps``, ``play_state``, ``loop_mode``
+    and ``time_selection``. A selection with ``loop_mode="selection"`` and
+    ``play_state="playing"`` brings the cursor into it at once. (A running viewer's cursor is
+    set by ``rerun.experimental.ViewerClient.set_time``, as :func:`screenshot` does, or by a
+    ``#when=TIMELINE@TIME`` fragment on the data source's URL; neither is in the blueprint.)
     """
     if log is None or log.step_count < 2:
         return rrb.TimePanel(state="collapsed", timeline=TIMELINE)
