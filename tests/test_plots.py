@@ -51,34 +51,26 @@ def _shadow_entry(entries: dict[str, object]):
     return entries[label]
 
 
-def test_fig7_top_view_legend_names_the_marked_shadow_steps(scenario, shaded_plans):
-    fig = plots.top_view_figure(scenario, shaded_plans)
-    ax = fig.axes[0]
+def _east_north(line) -> tuple[np.ndarray, np.ndarray]:
+    """A line's data across (east) and up the page (north), in a 2-D or a 3-D axes."""
+    return line.get_data_3d()[:2] if hasattr(line, "get_data_3d") else line.get_data()
+
+
+@pytest.mark.parametrize("figure", [plots.top_view_figure, plots.view_3d_figure])
+def test_fig7_legend_names_the_marked_shadow_steps(scenario, shaded_plans, figure):
+    ax = figure(scenario, shaded_plans).axes[0]
     shaded = shaded_plans["shaded"]
     (marks,) = [
         line
         for line in ax.lines
-        if len(line.get_xdata()) == 100
-        and np.array_equal(line.get_xdata(), shaded.y[100:200])
-        and np.array_equal(line.get_ydata(), shaded.x[100:200])
+        if len(_east_north(line)[0]) == 100
+        and np.array_equal(_east_north(line)[0], shaded.y[100:200])
+        and np.array_equal(_east_north(line)[1], shaded.x[100:200])
     ]
-    handle = _shadow_entry(_legend_entries(ax))
+    entries = _legend_entries(ax)
+    handle = _shadow_entry(entries)
     assert marks.get_linestyle() == "None" and marks.get_marker() == handle.get_marker() != "None"
-    assert any(text.startswith("building shadow at 150 m") for text in _legend_entries(ax))
-
-
-def test_fig7_3d_view_legend_names_the_marked_shadow_steps(scenario, shaded_plans):
-    fig = plots.view_3d_figure(scenario, shaded_plans)
-    ax = fig.axes[0]
-    shaded = shaded_plans["shaded"]
-    (marks,) = [
-        line
-        for line in ax.lines
-        if len(line.get_data_3d()[0]) == 100
-        and np.array_equal(line.get_data_3d()[2], shaded.z[100:200])
-    ]
-    handle = _shadow_entry(_legend_entries(ax))
-    assert marks.get_marker() == handle.get_marker() != "None"
+    assert any(text.startswith("building shadow at 150 m") for text in entries)
 
 
 def test_fig8_thick_line_is_in_the_legend(shaded_plans):
