@@ -34,6 +34,7 @@ from suav_sitl.inputs import (
     read_text,
     unique_names,
 )
+from suav_sitl.scenarios import EMBEDDED_PACKAGE, embedded_scenario_names
 from suav_sitl.wind.turbulence import LOW_ALTITUDE_CEILING, TURBULENCE_LEVELS
 
 CLOCK_MODELS = ("paper", "spa")
@@ -43,7 +44,6 @@ BUILDING_KINDS = ("cuboid", "cylinder", "superquadric")
 #: Shape exponents (d, e, f) of eq. 1 that the shorthand kinds stand for.
 KIND_EXPONENTS = {"cuboid": (3.0, 3.0, 3.0), "cylinder": (1.0, 1.0, 3.0)}
 DEFAULT_SCENARIO_NAME = "default.toml"
-EMBEDDED_PACKAGE = "suav_sitl.scenarios"
 
 
 class ScenarioError(UserError):
@@ -562,13 +562,44 @@ def _read_entries(r: Reader, key: str, read: Callable[[Reader, int], Any]) -> tu
     return entries
 
 
-def _check_clear_of_buildings(r: Reader, flight: Flight, buildings: tuple[Building, ...]):
-    from suav_sitl.buildings import gamma
+def _even_powers(u: np.ndarray, half_exponents: np.ndarray) -> np.ndarray:
+    """u^(2 n) elementwise, the numbers of :func:`suav_sitl.buildings.even_power`: repeated
+    products where n is an integer up to 16, else a power."""
+    u2 = u * u
+    whole = (half_exponents == np.trunc(half_exponents)) & (half_exponents <= 16)
+    product = u2
+    for n in range(2, 17):
+        product = np.where(whole & (n <= half_exponents), product * u2, product)
+    with np.errstate(over="ignore"):
+        return np.where(whole, product, u2**half_exponents)
 
+
+def gamma_without_compiling(points: np.ndarray, buildings: tuple[Building, ...]) -> np.ndarray:
+    """Gamma of eq. 1, (N, K), for (N, 3) points [m]: the numbers of
+    :func:`suav_sitl.buildings.gamma` computed by NumPy, so that reading a scenario needs no
+    numba (whose import alone takes longer than ``suav-sitl scenario check`` may); for a few
+    points only. The tests hold the two equal."""
+    center = np.array([b.center for b in buildings], dtype=float)
+    axes = np.array([b.axes for b in buildings], dtype=float)
+    exponents = np.array([b.exponents for b in buildings], dtype=float)
+    yaw = np.array([b.yaw for b in buildings], dtype=float)
+    offset = np.asarray(points, dtype=float)[:, None, :] - center  # (N, K, 3)
+    cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
+    u = offset[..., 0] * cos_yaw + offset[..., 1] * sin_yaw  # the building's own axes
+    v = -offset[..., 0] * sin_yaw + offset[..., 1] * cos_yaw
+    vertical = _even_powers(offset[..., 2] / axes[:, 2], exponents[:, 2])
+    return (
+        _even_powers(u / axes[:, 0], exponents[:, 0])
+        + _even_powers(v / axes[:, 1], exponents[:, 1])
+        + vertical
+    )
+
+
+def _check_clear_of_buildings(r: Reader, flight: Flight, buildings: tuple[Building, ...]):
     if not buildings:
         return
     points = np.array([flight.start_point, flight.goal_point])
-    values = gamma(points, buildings)
+    values = gamma_without_compiling(points, buildings)
     for label, row in zip(("start", "goal"), values, strict=True):
         for building, value in zip(buildings, row, strict=True):
             if value <= 1.0:
@@ -665,14 +696,6 @@ def load_scenario(path: str | Path) -> Scenario:
 # --------------------------------------------------------------------------------------------
 # Embedded scenarios (the package's scenarios/*.toml)
 # --------------------------------------------------------------------------------------------
-
-
-def embedded_scenario_names() -> tuple[str, ...]:
-    """Names of the scenarios shipped with the package, sorted (``"default"``, ...)."""
-    folder = resources.files(EMBEDDED_PACKAGE)
-    return tuple(
-        sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
-    )
 
 
 def embedded_scenario_text(name: str) -> str:

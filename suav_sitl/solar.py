@@ -43,34 +43,23 @@ References
 
 from __future__ import annotations
 
-import datetime as dt
 import math
 from dataclasses import dataclass
 
 import numba
 import numpy as np
-import pandas as pd
 
-SUN_MODELS = ("paper", "spa")
+from suav_sitl.sun import (  # noqa: F401 - the sun position, re-exported
+    SUN_MODELS,
+    SunPosition,
+    declination,
+    hour_angle,
+    sun_position,
+    sun_position_solar_time,
+)
+
 SKY_MODELS = ("paper", "ashrae2013")
 SOLAR_CONSTANT = 1367.0  # I_0 [W m^-2], the value ASHRAE uses; the paper gives none
-
-
-@dataclass(frozen=True)
-class SunPosition:
-    """Sun elevation alpha_e and azimuth alpha_z [rad], azimuth clockwise from north."""
-
-    elevation: np.ndarray
-    azimuth: np.ndarray
-
-    @property
-    def direction(self) -> np.ndarray:
-        """Unit vector toward the sun in (north, east, up), shape (..., 3); minus eq. 6."""
-        el, az = np.asarray(self.elevation), np.asarray(self.azimuth)
-        return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], -1)
-
-    def __getitem__(self, index) -> SunPosition:
-        return SunPosition(np.asarray(self.elevation)[index], np.asarray(self.azimuth)[index])
 
 
 @dataclass(frozen=True)
@@ -98,90 +87,6 @@ class WingIrradiance:
     diffuse: np.ndarray  # P_d [W m^-2]
     reflected: np.ndarray  # P_r [W m^-2]
     total: np.ndarray  # P_UAV [W m^-2]
-
-
-# ---------------------------------------------------------------------------------------------
-# Sun position
-# ---------------------------------------------------------------------------------------------
-
-
-def declination(day_of_year: np.ndarray) -> np.ndarray:
-    """Solar declination delta [rad] (eq. 5): 0.4093 sin(2 pi (284 + n) / 365)."""
-    return 0.4093 * np.sin(2 * np.pi * (284 + np.asarray(day_of_year, dtype=float)) / 365)
-
-
-def hour_angle(solar_hours: np.ndarray) -> np.ndarray:
-    """Hour angle H [rad], positive in the afternoon: 15 deg per hour from solar noon."""
-    return np.radians(15.0 * (np.asarray(solar_hours, dtype=float) - 12.0))
-
-
-def sun_position_solar_time(
-    day_of_year: np.ndarray, solar_hours: np.ndarray, lat: float
-) -> SunPosition:
-    """Sun position of the ``paper`` model (eq. 5, azimuth corrected: docs/paper-corrections.md).
-
-    Parameters
-    ----------
-    day_of_year : array_like
-        n_day, 1 on 1 January.
-    solar_hours : array_like
-        Local solar time [h].
-    lat : float
-        Latitude [rad].
-    """
-    delta = declination(day_of_year)
-    h = hour_angle(solar_hours)
-    east = -np.cos(delta) * np.sin(h)
-    north = np.sin(delta) * np.cos(lat) - np.cos(delta) * np.sin(lat) * np.cos(h)
-    up = np.sin(delta) * np.sin(lat) + np.cos(delta) * np.cos(lat) * np.cos(h)
-    elevation = np.arcsin(np.clip(up, -1.0, 1.0))
-    azimuth = np.mod(np.arctan2(east, north), 2 * np.pi)
-    return SunPosition(elevation, azimuth)
-
-
-def _as_times(when) -> pd.DatetimeIndex:
-    if isinstance(when, dt.datetime | pd.Timestamp | np.datetime64 | str):
-        return pd.DatetimeIndex([pd.Timestamp(when)])
-    return pd.DatetimeIndex(when)
-
-
-def sun_position(when, lat_deg: float, lon_deg: float, model: str = "paper") -> SunPosition:
-    """Sun elevation and azimuth [rad] at ``when``.
-
-    Parameters
-    ----------
-    when : datetime or sequence of datetimes
-        ``paper``: read as local solar time (any time zone is ignored). ``spa``: must be
-        timezone-aware.
-    lat_deg, lon_deg : float
-        Site latitude and longitude [deg], east positive. ``paper`` ignores the longitude.
-    model : {"paper", "spa"}
-
-    Returns
-    -------
-    SunPosition
-        Scalars for a single time, else arrays of the times' shape.
-    """
-    if model not in SUN_MODELS:
-        raise ValueError(f"unknown sun model {model!r}; use one of {', '.join(SUN_MODELS)}")
-    scalar = isinstance(when, dt.datetime | pd.Timestamp | np.datetime64 | str)
-    times = _as_times(when)
-    if model == "paper":
-        hours = times.hour + times.minute / 60 + (times.second + times.microsecond / 1e6) / 3600
-        sun = sun_position_solar_time(
-            times.day_of_year.to_numpy(), np.asarray(hours), np.radians(lat_deg)
-        )
-    else:
-        if times.tz is None:
-            raise ValueError("the spa sun model needs a timezone-aware time")
-        from pvlib import solarposition
-
-        frame = solarposition.get_solarposition(times, lat_deg, lon_deg, method="nrel_numpy")
-        sun = SunPosition(
-            np.radians(frame["apparent_elevation"].to_numpy()),
-            np.radians(frame["azimuth"].to_numpy()),
-        )
-    return sun[0] if scalar else sun
 
 
 # ---------------------------------------------------------------------------------------------

@@ -15,8 +15,6 @@ m/s) and converts internally.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cholesky, expm, solve_continuous_lyapunov
-from scipy.signal import lfilter
 
 FOOT = 0.3048  # m
 KNOT = 0.514444  # m/s
@@ -116,6 +114,8 @@ def _discretise(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np
     Van Loan (1978): expm([[-A, B B^T], [0, A^T]] dt) = [[., F], [0, G]] with Phi = G^T and
     Q = Phi F, the covariance of the noise accumulated over one step.
     """
+    from scipy.linalg import expm  # here, not on top: reading a scenario needs no scipy
+
     n = a.shape[0]
     m = np.zeros((2 * n, 2 * n))
     m[:n, :n] = -a
@@ -128,6 +128,8 @@ def _discretise(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np
 
 def _ar1_path(pole: float, drive: np.ndarray, x0: float) -> tuple[np.ndarray, float]:
     """States x_0..x_{n-1} and x_n of x_{k+1} = pole x_k + drive_k from x_0 = x0."""
+    from scipy.signal import lfilter
+
     after, _ = lfilter([1.0], [1.0, -pole], drive, zi=[pole * x0])
     return np.concatenate(([x0], after[:-1])), float(after[-1])
 
@@ -185,6 +187,8 @@ class DrydenTurbulence:
     @staticmethod
     def _lateral_model(time_constant: float, dt: float) -> tuple[np.ndarray, ...]:
         """(Phi, chol Q, c, chol P): step, noise factor, output row, stationary-state factor."""
+        from scipy.linalg import cholesky, solve_continuous_lyapunov
+
         a, b, c = _lateral_filter(time_constant)
         phi, q = _discretise(a, b, dt)
         p = solve_continuous_lyapunov(a, -b @ b.T)
