@@ -1,9 +1,11 @@
 """The ``suav-sitl`` command: parses arguments, calls the library and prints.
 
 Each sub-command lives in ``suav_sitl/commands/<name>.py`` with a ``register(subparsers)``
-function. Errors a user can cause (every one a :class:`~suav_sitl.errors.UserError`, such as
-``ScenarioError`` and ``SpecError``) become one line on stderr and a non-zero exit status,
-never a traceback.
+function that imports nothing heavy: the libraries a command needs are imported when it runs,
+so ``--help`` answers at once. Errors a user can cause (every one a
+:class:`~suav_sitl.errors.UserError`, such as ``ScenarioError``, ``SpecError`` and a command
+line the parser refuses) become one line on stderr and a non-zero exit status, never a
+traceback.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import argparse
 import importlib
 import sys
 
-from suav_sitl import __version__
+from suav_sitl.commands.common import Parser
 from suav_sitl.errors import UserError
 
 #: Command name -> the module in ``suav_sitl.commands`` that registers it.
@@ -30,6 +32,40 @@ COMMANDS = {
 }
 
 
+#: Command -> the action it runs when the next word names none (``sweep SPEC.toml`` is
+#: ``sweep run SPEC.toml``).
+DEFAULT_ACTIONS = {"sweep": ("run", ("run", "report"))}
+
+
+def with_default_action(argv: list[str]) -> list[str]:
+    """``argv`` with a command's default action put in where it names none."""
+    for i, word in enumerate(argv):
+        if word.startswith("-"):
+            continue
+        if word not in DEFAULT_ACTIONS:
+            return argv
+        default, actions = DEFAULT_ACTIONS[word]
+        rest = argv[i + 1 :]
+        if not rest or rest[0] in actions or rest[0] in ("-h", "--help"):
+            return argv
+        return [*argv[: i + 1], default, *rest]
+    return argv
+
+
+class VersionAction(argparse.Action):
+    """``--version``: prints ``suav-sitl X.Y.Z`` and exits (the version is read only then)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        kwargs.update(nargs=0, default=argparse.SUPPRESS)
+        super().__init__(option_strings, dest, help="print the version and exit", **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from suav_sitl import __version__
+
+        print(f"suav-sitl {__version__}")
+        parser.exit()
+
+
 def _requested_command(argv: list[str]) -> str | None:
     """The command named on the command line, if any (the first word not an option)."""
     for word in argv:
@@ -40,12 +76,12 @@ def _requested_command(argv: list[str]) -> str | None:
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The argument parser. With ``argv`` naming a command, only that command's module is
-    imported: the modules pull in numba, scipy and matplotlib, which take seconds."""
-    parser = argparse.ArgumentParser(
+    imported."""
+    parser = Parser(
         prog="suav-sitl",
         description="Plan, fly and replay energy-aware paths of solar-powered UAVs over cities.",
     )
-    parser.add_argument("--version", action="version", version=f"suav-sitl {__version__}")
+    parser.add_argument("--version", action=VersionAction)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     requested = _requested_command(sys.argv[1:] if argv is None else argv)
     modules = dict.fromkeys([COMMANDS[requested]] if requested else COMMANDS.values())
@@ -55,9 +91,9 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser(argv)
-    args = parser.parse_args(argv)
+    argv = with_default_action(sys.argv[1:] if argv is None else list(argv))
     try:
+        args = build_parser(argv).parse_args(argv)
         return int(args.func(args) or 0)
     except UserError as error:
         print(f"suav-sitl: error: {error}", file=sys.stderr)

@@ -6,17 +6,13 @@ import argparse
 import datetime as dt
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from suav_sitl.city import (
-    check_clear,
-    city_scenario_text,
-    footprints_text,
-    import_city,
-    write_atomically,
-)
+from suav_sitl.commands.common import out_argument
 from suav_sitl.errors import UserError
-from suav_sitl.geodesy import LocalFrame
-from suav_sitl.scenario import Scenario, default_scenario, parse_scenario
+
+if TYPE_CHECKING:
+    from suav_sitl.scenario import Scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,9 +26,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "superquadrics and write a scenario file.",
     )
     run.add_argument("file", metavar="FILE", help=".geojson, .osm or .osm.pbf")
-    run.add_argument("--format", choices=("geojson", "osm"), default=None)
-    run.add_argument("--origin", metavar="LAT,LON", help="local frame origin (default: start)")
-    run.add_argument("--bbox", metavar="S,W,N,E", help="keep buildings overlapping it [deg]")
+    run.add_argument(
+        "--format",
+        choices=("geojson", "osm"),
+        default=None,
+        help="the file's format (default: from its suffix)",
+    )
+    run.add_argument("--origin", metavar="LAT,LON", help="local frame origin (default: --start)")
+    run.add_argument(
+        "--bbox",
+        metavar="S,W,N,E",
+        help="keep buildings overlapping it [deg] (default: every building)",
+    )
     run.add_argument("--start", metavar="LAT,LON", required=True)
     run.add_argument("--goal", metavar="LAT,LON", required=True)
     run.add_argument(
@@ -47,39 +52,61 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=float,
         default=None,
         metavar="M",
-        help="buildings below H - M are context only [m] (default 5)",
+        help="buildings below H - M are context only [m] (default: 5)",
     )
-    run.add_argument("--storey-height", type=float, default=3.0, metavar="M")
+    run.add_argument(
+        "--storey-height",
+        type=float,
+        default=3.0,
+        metavar="M",
+        help="height of a storey, for buildings with a level count [m]",
+    )
     run.add_argument(
         "--default-height",
         type=float,
         default=None,
         metavar="M",
-        help="height of buildings without height or level tags [m] (default 10)",
+        help="height of buildings without height or level tags [m] (default: 10)",
     )
     run.add_argument(
         "--max-area-ratio",
         type=float,
         default=None,
         metavar="R",
-        help="split covers until covered / footprint area <= R (default 1.5)",
+        help="split covers until covered / footprint area <= R (default: 1.5)",
     )
     run.add_argument(
         "--skip-invalid",
         action="store_true",
         help="skip unusable polygons and heights with a warning",
     )
-    run.add_argument("--licence", default=None, help="the data's licence, for the header")
-    run.add_argument("--name", default=None, help="scenario name (default: FILE's stem)")
-    run.add_argument("--date", default=None, metavar="YYYY-MM-DD")
-    run.add_argument("--time", default=None, metavar="HH:MM", help="departure time")
-    run.add_argument("--timezone", default=None, help="e.g. Europe/Helsinki: the SPA sun")
     run.add_argument(
-        "-o",
-        "--output",
+        "--licence", default=None, help="the data's licence, for the header (default: none)"
+    )
+    run.add_argument("--name", default=None, help="scenario name (default: FILE's stem)")
+    run.add_argument(
+        "--date",
         default=None,
-        metavar="FILE",
-        help="scenario file to write (default: FILE's stem + .toml)",
+        metavar="YYYY-MM-DD",
+        help="departure date (default: the default scenario's)",
+    )
+    run.add_argument(
+        "--time",
+        default=None,
+        metavar="HH:MM",
+        help="departure time (default: the default scenario's)",
+    )
+    run.add_argument(
+        "--timezone",
+        default=None,
+        help="e.g. Europe/Helsinki: the SPA sun (default: none, the paper's solar-time sun)",
+    )
+    out_argument(
+        run,
+        "scenario file to write (default: FILE's stem + .toml)",
+        None,
+        "FILE",
+        old="--output",
     )
     run.set_defaults(func=_import)
 
@@ -125,6 +152,16 @@ def _stem(path: Path) -> str:
 
 
 def _import(args: argparse.Namespace) -> int:
+    from suav_sitl.city import (
+        check_clear,
+        city_scenario_text,
+        footprints_text,
+        import_city,
+        write_atomically,
+    )
+    from suav_sitl.geodesy import LocalFrame
+    from suav_sitl.scenario import default_scenario
+
     start, goal = _lat_lon(args.start, "--start"), _lat_lon(args.goal, "--goal")
     origin = _lat_lon(args.origin, "--origin") or start
     height = default_scenario().flight.height if args.flight_height is None else args.flight_height
@@ -162,7 +199,7 @@ def _import(args: argparse.Namespace) -> int:
     )
     text = main_text + "\n" + footprints_text(city)
     _validate(text, name)
-    output = Path(args.output) if args.output else Path(f"{_stem(path)}.toml")
+    output = Path(args.out) if args.out else Path(f"{_stem(path)}.toml")
     write_atomically(output, text)
     for warning in city.report.warnings:
         print(f"suav-sitl: warning: {warning}", file=sys.stderr)
@@ -172,6 +209,8 @@ def _import(args: argparse.Namespace) -> int:
 
 def _validate(text: str, name: str) -> Scenario:
     """Parse what is about to be written, as the loader will."""
+    from suav_sitl.scenario import parse_scenario
+
     return parse_scenario(text, f"<{name}>")
 
 

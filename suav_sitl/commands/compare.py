@@ -8,12 +8,18 @@ import os
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
-from suav_sitl import compare
-from suav_sitl.commands.common import METHOD_NAMES, add_scenario_argument, scenario_from_args
+from suav_sitl.commands.common import (
+    FRONT_METHOD_NAMES,
+    METHOD_NAMES,
+    METHOD_READINGS,
+    add_scenario_argument,
+    choice_list,
+    method_argument,
+    objective_argument,
+    out_argument,
+    scenario_from_args,
+)
 from suav_sitl.errors import UserError
-from suav_sitl.planner import check_choice
 
 #: Table 3's rows: every method, IWOA in both readings of its variation (eq. 41), and GSA
 #: as printed next to its default (rank masses and the gbest term).
@@ -28,20 +34,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "frameworks", help="Table 2: proposed, time-optimal and energy-optimal frameworks"
     )
     add_scenario_argument(frameworks)
-    frameworks.add_argument("--method", default="iwoa", help="optimiser (default: iwoa)")
+    method_argument(frameworks, default="iwoa")
     _add_budget(frameworks, "out/frameworks")
     frameworks.set_defaults(func=_frameworks)
 
     solvers = actions.add_parser("solvers", help="Table 3: solver statistics over many runs")
     add_scenario_argument(solvers)
-    solvers.add_argument("--runs", type=int, default=20, help="runs per method (default: 20)")
+    solvers.add_argument("--runs", type=int, default=20, help="runs per method")
     solvers.add_argument(
         "--methods",
+        type=choice_list("method", METHOD_NAMES, METHOD_READINGS),
         default=",".join(TABLE_3_METHODS),
-        help="comma-separated methods, or readings such as iwoa:elite "
-        f"(default: {','.join(TABLE_3_METHODS)})",
+        metavar="M,M,...",
+        help="comma-separated methods, or readings such as iwoa:elite",
     )
-    solvers.add_argument("--objective", default="balanced", help="objective (default: balanced)")
+    objective_argument(solvers)
     solvers.add_argument(
         "--workers", type=int, default=None, help="processes (default: every core)"
     )
@@ -54,24 +61,41 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_scenario_argument(front)
     front.add_argument(
         "--method",
+        type=choice_list("front method", FRONT_METHOD_NAMES),
         default="nsga2",
-        help="nsga2 or mowoa, or both as nsga2,mowoa (default: nsga2)",
+        metavar="|".join(FRONT_METHOD_NAMES),
+        help="nsga2 or mowoa, or both as nsga2,mowoa",
     )
-    front.add_argument("--runs", type=int, default=1, help="seeds per method (default: 1)")
+    front.add_argument("--runs", type=int, default=1, help="seeds per method")
     _add_budget(front, "out/front")
     front.set_defaults(func=_front)
 
 
 def _add_budget(parser: argparse.ArgumentParser, out: str) -> None:
-    parser.add_argument("--seed", type=int, default=0, help="seed, or first seed (default: 0)")
-    parser.add_argument("--pop", type=int, default=None, metavar="N", help="population size")
-    parser.add_argument("--iters", type=int, default=None, metavar="N", help="iterations")
+    parser.add_argument("--seed", type=int, default=0, help="seed, or first seed")
     parser.add_argument(
-        "-o", "--out", default=out, metavar="DIR", help=f"output folder (default: {out})"
+        "--pop",
+        type=int,
+        default=None,
+        metavar="N",
+        help="population size (default: the scenario's [planner] pop_size)",
     )
+    parser.add_argument(
+        "--iters",
+        type=int,
+        default=None,
+        metavar="N",
+        help="iterations (default: the scenario's [planner] iterations)",
+    )
+    out_argument(parser, "output folder", out, "DIR")
 
 
 def _frameworks(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from suav_sitl import compare
+    from suav_sitl.planner import check_choice
+
     scenario = scenario_from_args(args)
     check_choice(args.method, "balanced")
     start = time.perf_counter()
@@ -87,6 +111,11 @@ def _frameworks(args: argparse.Namespace) -> int:
 
 
 def _solvers(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from suav_sitl import compare
+    from suav_sitl.planner import check_choice
+
     scenario = scenario_from_args(args)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     if not methods:
@@ -129,6 +158,9 @@ def _solvers(args: argparse.Namespace) -> int:
 
 
 def _front(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from suav_sitl import compare
     from suav_sitl.front import FRONT_METHODS, REFERENCE_POINT
 
     scenario = scenario_from_args(args)

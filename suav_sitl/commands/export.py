@@ -5,12 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from suav_sitl.plan import Plan
+from suav_sitl.commands.common import MISSION_ENDS, MISSION_FORMATS, MISSION_TOLERANCE, out_argument
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from suav_sitl.sitl.mission import DEFAULT_TOLERANCE, ENDS, FORMATS
-
     parser = subparsers.add_parser(
         "export",
         help="write a plan's mission as QGC WPL 110 (.waypoints) or a QGroundControl .plan",
@@ -20,16 +18,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("plan", metavar="PLAN.json", help="a plan file from `suav-sitl plan`")
     parser.add_argument(
-        "--format", choices=FORMATS, default="waypoints", help="file format (default: waypoints)"
+        "--format", choices=MISSION_FORMATS, default="waypoints", help="file format"
     )
-    parser.add_argument(
-        "-o",
-        "--out",
-        "--output",
-        dest="output",
-        default=None,
-        metavar="FILE",
-        help="output (default: next to PLAN, with the format's suffix)",
+    out_argument(
+        parser,
+        "the mission file to write (default: next to PLAN, with the format's suffix)",
+        None,
+        "FILE",
+        old="--output",
     )
     parser.add_argument(
         "--takeoff",
@@ -38,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--end",
-        choices=ENDS,
+        choices=MISSION_ENDS,
         default=None,
         help="end with NAV_LOITER_UNLIM or NAV_LAND at the goal, or NAV_RETURN_TO_LAUNCH "
         "(default: the path's last waypoint)",
@@ -46,20 +42,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--tolerance",
         type=float,
-        default=DEFAULT_TOLERANCE,
+        default=MISSION_TOLERANCE,
         metavar="M",
-        help=f"largest cross-track error [m] (default: {DEFAULT_TOLERANCE:g})",
+        help="largest cross-track error [m]",
     )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from suav_sitl.plan import Plan
     from suav_sitl.sitl.mission import SUFFIXES, export_plan
 
     plan = Plan.load(args.plan)
-    output = (
-        Path(args.output) if args.output else Path(args.plan).with_suffix(SUFFIXES[args.format])
-    )
+    output = Path(args.out) if args.out else Path(args.plan).with_suffix(SUFFIXES[args.format])
     mission = export_plan(
         plan, output, args.format, args.tolerance, takeoff=args.takeoff, end=args.end
     )

@@ -18,14 +18,10 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from suav_sitl.commands.common import (
-    add_scenario_argument,
-    add_wind_arguments,
-    scenario_from_args,
-    with_wind_arguments,
-)
-from suav_sitl.commands.plan import add_constraint_arguments
+from suav_sitl.commands.common import scenario_from_args, with_wind_arguments
+from suav_sitl.commands.plan import add_planning_arguments
 from suav_sitl.commands.sitl import (
     SIGNING_KEY_ENV,
     add_out_argument,
@@ -38,7 +34,9 @@ from suav_sitl.commands.sitl import (
 )
 from suav_sitl.errors import UserError
 from suav_sitl.guidance import GUIDANCE_MODES
-from suav_sitl.plan import Plan
+
+if TYPE_CHECKING:
+    from suav_sitl.plan import Plan
 
 CHILD_START_TIMEOUT = 30.0  # [s] for the child to import and answer
 CHILD_STOP_TIMEOUT = 3.0  # [s] before the child is killed
@@ -52,8 +50,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "UDP port, upload the mission, fly the plan in GUIDED with the chosen guidance and "
         "print planned against flown, the wind and the cross-track error.",
     )
-    add_scenario_argument(parser)
-    parser.add_argument("--plan", default=None, metavar="plan.json", help="fly this plan")
+    parser.add_argument(
+        "--plan",
+        default=None,
+        metavar="plan.json",
+        help="fly this plan, planned before (default: plan on --scenario)",
+    )
     add_speed_argument(parser, "lockstep")
     parser.add_argument(
         "--guidance",
@@ -61,27 +63,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=GUIDANCE_MODES,
         help="track: the planned banks plus an L1 correction toward the planned path; "
         "reactive: the plan's RIFDS flow field from wherever the aircraft is; open-loop: "
-        "the planned banks as they are (default: track)",
+        "the planned banks as they are",
     )
     parser.add_argument(
         "--port", type=int, default=None, help="UDP port of the SITL (default: a free one)"
     )
     add_out_argument(parser)
-    parser.add_argument("--log", default=None, metavar="FILE.mcap", help="record to MCAP")
+    parser.add_argument(
+        "--log", default=None, metavar="FILE.mcap", help="record to MCAP (default: no log)"
+    )
     parser.add_argument(
         "--tlog",
         default=None,
         metavar="FILE.tlog",
-        help="write the ground link's MAVLink as a tlog (MAVProxy's format)",
+        help="write the ground link's MAVLink as a tlog, MAVProxy's format (default: no tlog)",
     )
     add_signing_argument(parser)
-    parser.add_argument("--method", default=None, help="optimiser (default: the scenario's)")
-    parser.add_argument("--objective", default="balanced", help="balanced, time or energy")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    parser.add_argument("--pop", type=int, default=None, metavar="N", help="population size")
-    parser.add_argument("--iters", type=int, default=None, metavar="N", help="iterations")
-    add_constraint_arguments(parser)
-    add_wind_arguments(parser)
+    add_planning_arguments(parser)  # used without --plan (the wind options: with it too)
     parser.set_defaults(func=run)
 
 
@@ -323,6 +321,7 @@ def _connect(ground, child: subprocess.Popen, stop: StopSignals | None = None) -
 
 
 def run(args: argparse.Namespace) -> int:
+    from suav_sitl.plan import Plan
     from suav_sitl.sitl.clock import speed_label
     from suav_sitl.sitl.ground import GroundLink
     from suav_sitl.sitl.link import HOST, UdpLink, free_udp_port

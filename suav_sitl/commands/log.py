@@ -6,12 +6,12 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+from suav_sitl.commands.common import CHECK_NAMES
 
-from suav_sitl.record import read_log
-from suav_sitl.record.reader import FlightLog
-from suav_sitl.record.replay_checks import CHECKS, run_checks
+if TYPE_CHECKING:
+    from suav_sitl.record.reader import FlightLog
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,15 +23,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     check = actions.add_parser(
         "check",
         help="run the replay checks on a flight log (exit status 1 if one fails)",
-        description="Checks: " + ", ".join(CHECKS) + ". See suav_sitl.record.replay_checks.",
+        description="Checks: " + ", ".join(CHECK_NAMES) + ". See suav_sitl.record.replay_checks.",
     )
     check.add_argument("log", metavar="FILE.mcap")
     check.add_argument(
         "--only",
         action="append",
-        choices=list(CHECKS),
+        choices=CHECK_NAMES,
         metavar="CHECK",
-        help="run only this check (repeatable); one of " + ", ".join(CHECKS),
+        help="run only this check (repeatable); one of "
+        + ", ".join(CHECK_NAMES)
+        + " (default: all)",
     )
     check.set_defaults(func=_check)
     export = actions.add_parser(
@@ -42,16 +44,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "departure in UTC plus its time from departure.",
     )
     export.add_argument("log", metavar="FILE.mcap")
-    export.add_argument("--tlog", required=True, metavar="OUT.tlog", help="the tlog to write")
+    export.add_argument(
+        "-o",
+        "--out",
+        "--tlog",
+        dest="out",
+        required=True,
+        metavar="OUT.tlog",
+        help="the tlog to write (--tlog is the same option)",
+    )
     export.set_defaults(func=_export)
 
 
 def _info(args: argparse.Namespace) -> int:
+    from suav_sitl.record import read_log
+
     print(describe(read_log(args.log)))
     return 0
 
 
 def _check(args: argparse.Namespace) -> int:
+    from suav_sitl.record import read_log
+    from suav_sitl.record.replay_checks import run_checks
+
     log = read_log(args.log)
     if log.truncated:
         print(f"{args.log}: incomplete file ({log.problem}); checking the steps it holds")
@@ -65,10 +80,11 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from suav_sitl.record import read_log
     from suav_sitl.record.tlog import export_tlog
 
-    frames = export_tlog(read_log(args.log), args.tlog)
-    print(f"wrote {args.tlog}: {frames} MAVLink frames")
+    frames = export_tlog(read_log(args.log), args.out)
+    print(f"wrote {args.out}: {frames} MAVLink frames")
     return 0
 
 
@@ -79,6 +95,8 @@ def _size(path: Path) -> str:
 
 def describe(log: FlightLog) -> str:
     """A one-screen summary of a log: origin, plan, flight, MAVLink and channels."""
+    import numpy as np
+
     recording = log.metadata.get("recording", {})
     scenario = log.metadata.get("scenario", {})
     state = "complete" if log.complete else f"INCOMPLETE: {log.problem}"

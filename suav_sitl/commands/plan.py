@@ -5,22 +5,22 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from tqdm import tqdm
-
-from suav_sitl import limits, plots
 from suav_sitl.commands.common import (
-    METHOD_NAMES,
-    OBJECTIVE_NAMES,
+    MISSION_FORMATS,
     add_scenario_argument,
     add_wind_arguments,
+    method_argument,
+    objective_argument,
+    out_argument,
     scenario_from_args,
 )
 from suav_sitl.errors import InfeasiblePlanError, UserError
-from suav_sitl.optim._common import MIN_POP_SIZE
-from suav_sitl.plan import Plan
-from suav_sitl.planner import check_choice, plan
-from suav_sitl.scenario import Scenario
+
+if TYPE_CHECKING:
+    from suav_sitl.plan import Plan
+    from suav_sitl.scenario import Scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,31 +30,40 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Plan a RIFDS path; writes plan.json, a top view and an energy plot.",
     )
     add_planning_arguments(parser)
-    parser.add_argument("--out", default="out/plan", metavar="DIR", help="output folder")
+    out_argument(parser, "output folder", "out/plan", "DIR")
     parser.add_argument(
         "--export",
-        choices=("waypoints", "plan"),
+        choices=MISSION_FORMATS,
         default=None,
-        help="also write the mission for a ground station (QGC WPL 110 or QGroundControl .plan)",
+        help="also write the mission for a ground station, OUT/mission.waypoints (QGC WPL "
+        "110) or OUT/mission.plan (QGroundControl) (default: none)",
     )
-    parser.add_argument("--log", default=None, metavar="FILE.mcap", help="record the plan to MCAP")
+    parser.add_argument(
+        "--log", default=None, metavar="FILE.mcap", help="record the plan to MCAP (default: none)"
+    )
     parser.set_defaults(func=run)
 
 
 def add_planning_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options shared by every command that plans."""
+    """The options shared by every command that plans (``plan`` and ``plan-and-fly``)."""
     add_scenario_argument(parser)
+    method_argument(parser)
+    objective_argument(parser)
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
     parser.add_argument(
-        "--method", default=None, help=f"optimiser: {', '.join(METHOD_NAMES)} (default: iwoa)"
+        "--pop",
+        type=int,
+        default=None,
+        metavar="N",
+        help="population size (default: the scenario's [planner] pop_size)",
     )
     parser.add_argument(
-        "--objective",
-        default="balanced",
-        help=f"{', '.join(OBJECTIVE_NAMES)} (default: balanced, the paper's proposed framework)",
+        "--iters",
+        type=int,
+        default=None,
+        metavar="N",
+        help="iterations (default: the scenario's [planner] iterations)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    parser.add_argument("--pop", type=int, default=None, metavar="N", help="population size")
-    parser.add_argument("--iters", type=int, default=None, metavar="N", help="iterations")
     add_constraint_arguments(parser)
     add_wind_arguments(parser)
 
@@ -68,7 +77,8 @@ def add_constraint_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="J",
-        help="the fastest plan that arrives with at least J joules (objective: time)",
+        help="the fastest plan that arrives with at least J joules (objective: time) "
+        "(default: no constraint)",
     )
     group.add_argument(
         "--max-time",
@@ -76,7 +86,7 @@ def add_constraint_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="S",
         help="the plan with the most final energy that arrives within S seconds "
-        "(objective: energy)",
+        "(objective: energy) (default: no constraint)",
     )
 
 
@@ -106,6 +116,9 @@ def check_budget(args: argparse.Namespace, scenario: Scenario) -> None:
     """``--pop`` and ``--iters`` within the bounds a scenario's own budget has, and the plan
     they ask for within the memory bound (:mod:`suav_sitl.limits`); else a one-line
     :class:`UserError`."""
+    from suav_sitl import limits
+    from suav_sitl.optim._common import MIN_POP_SIZE
+
     pop = scenario.planner.pop_size if args.pop is None else args.pop
     iterations = scenario.planner.iterations if args.iters is None else args.iters
     if args.pop is not None and not MIN_POP_SIZE <= args.pop <= limits.MAX_POP_SIZE:
@@ -126,6 +139,10 @@ def plan_from_args(args: argparse.Namespace, scenario: Scenario) -> Plan:
 
     A constraint-based plan that misses its constraint raises :class:`InfeasiblePlanError`.
     """
+    from tqdm import tqdm
+
+    from suav_sitl.planner import check_choice, plan
+
     method = args.method or scenario.planner.method
     check_choice(method, args.objective)
     check_budget(args, scenario)
@@ -174,6 +191,8 @@ def _constraint_lines(plan_: Plan) -> list[str]:
 
 def write_plan_outputs(plan_: Plan, scenario: Scenario, out: Path) -> list[Path]:
     """plan.json, top-view.png and energy.png in ``out``."""
+    from suav_sitl import plots
+
     label = f"{plan_.method} {plan_.objective}"
     return [
         plan_.save(out / "plan.json"),

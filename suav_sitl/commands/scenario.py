@@ -5,27 +5,38 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from suav_sitl import dynamics, wind
 from suav_sitl.commands.common import (
     add_scenario_argument,
     add_wind_arguments,
     scenario_from_args,
+    scenario_name_from_args,
 )
-from suav_sitl.scenario import Scenario
-from suav_sitl.shadow import shadow_outline
+
+if TYPE_CHECKING:
+    from suav_sitl.scenario import Scenario
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("scenario", help="show or check a scenario file")
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
-    show = actions.add_parser("show", help="print a scenario's buildings, sun, sky and power")
+    show = actions.add_parser(
+        "show",
+        help="print a scenario's buildings, sun, sky and power",
+        description="Print a scenario: its site, the sun and the clear sky at departure, the "
+        "level-flight power balance and which buildings shade the flight height. Give the "
+        "scenario as --scenario FILE or as FILE.",
+    )
     add_scenario_argument(show, positional=True)
     add_wind_arguments(show)
     show.set_defaults(func=_show)
-    check = actions.add_parser("check", help="validate a scenario file")
+    check = actions.add_parser(
+        "check",
+        help="validate a scenario file",
+        description="Read a scenario as every command does and report the first problem in one "
+        "line (exit status 2), or ok. Give the scenario as --scenario FILE or as FILE.",
+    )
     add_scenario_argument(check, positional=True, required=True)
     check.set_defaults(func=_check)
 
@@ -33,7 +44,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _check(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     _print_warnings(scenario)
-    print(f"{args.scenario}: ok ({scenario.name}, {len(scenario.buildings)} buildings)")
+    name = scenario_name_from_args(args)
+    print(f"{name}: ok ({scenario.name}, {len(scenario.buildings)} buildings)")
     return 0
 
 
@@ -50,9 +62,14 @@ def _print_warnings(scenario: Scenario) -> None:
 
 
 def scenario_warnings(scenario: Scenario) -> list[str]:
-    """Conditions that are legal but worth a word, one line each (e.g. a sun below the horizon)."""
-    sun, _ = dynamics.sun_and_sky(scenario, [0.0])
-    elevation = math.degrees(float(sun.elevation[0]))
+    """Conditions that are legal but worth a word, one line each (e.g. a sun below the horizon).
+
+    Needs no compiled code: ``scenario check`` calls it."""
+    from suav_sitl.sun import sun_position
+
+    site = scenario.site
+    sun = sun_position(site.departure, site.latitude_deg, site.longitude_deg, model=site.clock)
+    elevation = math.degrees(float(sun.elevation))
     if elevation <= 0:
         return [
             f"{scenario.source}: the sun is below the horizon at departure "
@@ -63,6 +80,11 @@ def scenario_warnings(scenario: Scenario) -> list[str]:
 
 def describe(scenario: Scenario) -> str:
     """A one-screen text summary of a scenario at departure."""
+    import numpy as np
+
+    from suav_sitl import dynamics, wind
+    from suav_sitl.shadow import shadow_outline
+
     site, flight, aircraft = scenario.site, scenario.flight, scenario.aircraft
     sun, sky = dynamics.sun_and_sky(scenario, [0.0])
     sun, sky = sun[0], sky[0]

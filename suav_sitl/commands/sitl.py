@@ -21,13 +21,18 @@ DEFAULT_OUT = "udp:127.0.0.1:14550"
 
 
 def add_out_argument(parser: argparse.ArgumentParser) -> None:
+    """``--out udp:HOST:PORT``: the MAVLink out of ArduPilot's SITL, sim_vehicle.py and
+    MAVProxy. In these two commands ``--out`` is that address, never a file (they write
+    files with ``--log`` and ``--tlog``), so it has no ``-o``: a path given by habit is
+    refused in one line instead of becoming an address."""
     parser.add_argument(
         "--out",
         action="append",
         default=None,
         metavar="udp:HOST:PORT",
-        help="send heartbeat and telemetry to this ground station unasked, and serve it "
-        f"(repeatable; 'none' for none; HOST is a loopback address) (default: {DEFAULT_OUT})",
+        help="MAVLink out, as in ArduPilot's SITL and MAVProxy: send heartbeat and telemetry "
+        "to this ground station unasked, and serve it (repeatable; 'none' for none; HOST is "
+        f"a loopback address; not a file, so no -o) (default: {DEFAULT_OUT})",
     )
 
 
@@ -59,13 +64,27 @@ def outs_from_args(args: argparse.Namespace) -> list[str]:
     return [] if values == ["none"] else values
 
 
+def _speed(text: str) -> str:
+    """An argparse ``type`` for ``--speed``: the text, once :func:`parse_speed` accepts it."""
+    from suav_sitl.sitl.clock import parse_speed
+
+    try:
+        parse_speed(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--speed must be realtime, lockstep or a number > 0, got {text!r}"
+        ) from None
+    return text
+
+
 def add_speed_argument(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument(
         "--speed",
+        type=_speed,
         default=default,
         metavar="realtime|lockstep|N",
         help="wall-clock speed: realtime, N times faster, or lockstep (one step dT per roll "
-        f"command; as fast as the CPU allows) (default: {default})",
+        "command; as fast as the CPU allows)",
     )
 
 
@@ -92,17 +111,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_scenario_argument(parser)
     add_wind_arguments(parser)
-    parser.add_argument(
-        "--port",
-        type=int,
-        default=DEFAULT_PORT,
-        help=f"the vehicle's UDP port (default: {DEFAULT_PORT})",
-    )
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="the vehicle's UDP port")
     parser.add_argument(
         "--host",
         default="127.0.0.1",
         help="the address the vehicle binds; any other than loopback opens it to the network, "
-        "so use it with --signing-key (default: 127.0.0.1)",
+        "so use it with --signing-key",
     )
     add_out_argument(parser)
     parser.add_argument(
@@ -113,7 +127,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_speed_argument(parser, "realtime")
     parser.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="stop after S seconds"
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: run until Ctrl-C)",
     )
     parser.add_argument("--quiet", action="store_true", help="print only errors")
     add_signing_argument(parser)

@@ -1,7 +1,10 @@
-"""``suav-sitl sweep``: run a grid of plans from a sweep spec, or summarise a finished one.
+"""``suav-sitl sweep run|report``: run a grid of plans from a sweep spec, or summarise a
+finished one.
 
-suav-sitl sweep SPEC.toml [--out DIR] [--workers N | --scheduler tcp://HOST:8786]
-suav-sitl sweep report DIR
+suav-sitl sweep run SPEC.toml [-o DIR] [--workers N | --scheduler tcp://HOST:8786]
+suav-sitl sweep report DIR [--no-plots]
+
+``suav-sitl sweep SPEC.toml`` (no action named) is ``sweep run SPEC.toml``.
 """
 
 from __future__ import annotations
@@ -10,9 +13,8 @@ import argparse
 import signal
 from pathlib import Path
 
+from suav_sitl.commands.common import out_argument
 from suav_sitl.errors import UserError
-
-REPORT = "report"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -21,32 +23,45 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="run a sweep of plans (scenarios x overrides x methods x seeds) or report on one",
         description=(
             "Run every cell of a sweep spec on a local process pool or a Dask cluster, saving "
-            "each finished cell at once; run again to resume. `sweep report DIR` prints tables "
-            "and writes PNG plots of a sweep folder."
+            "each finished cell at once; run again to resume (`sweep run SPEC.toml`, or "
+            "`sweep SPEC.toml`). `sweep report DIR` prints tables and writes PNG plots of a "
+            "sweep folder."
         ),
-        epilog="examples: suav-sitl sweep examples/sweep-when-to-fly.toml --out out/when; "
+        epilog="examples: suav-sitl sweep run examples/sweep-when-to-fly.toml -o out/when; "
         "suav-sitl sweep report out/when",
     )
-    parser.add_argument("spec", metavar="SPEC.toml|report", help="sweep spec, or `report`")
-    parser.add_argument("folder", nargs="?", default=None, metavar="DIR", help="(report) folder")
-    parser.add_argument(
-        "--out", default=None, metavar="DIR", help="results folder (default: out/sweep-NAME)"
+    actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+    run_parser = actions.add_parser(
+        "run",
+        help="run (or resume) the sweep of a spec; `sweep SPEC.toml` is the same",
+        description="Run every cell of a sweep spec, saving each finished cell at once; run "
+        "again to resume.",
     )
-    parser.add_argument(
+    run_parser.add_argument("spec", metavar="SPEC.toml", help="sweep spec")
+    out_argument(run_parser, "results folder (default: out/sweep-NAME)", None, "DIR")
+    run_parser.add_argument(
         "--workers",
         type=int,
         default=None,
         metavar="N",
         help="local worker processes (default: one per CPU)",
     )
-    parser.add_argument(
+    run_parser.add_argument(
         "--scheduler",
         default=None,
         metavar="ADDRESS",
-        help="run on this Dask scheduler, e.g. tcp://HOST:8786, instead of locally",
+        help="run on this Dask scheduler, e.g. tcp://HOST:8786, instead of locally "
+        "(default: a local process pool)",
     )
-    parser.add_argument("--no-plots", action="store_true", help="(report) print the tables only")
-    parser.set_defaults(func=run)
+    run_parser.set_defaults(func=run)
+    report = actions.add_parser(
+        "report",
+        help="print a finished sweep's tables and write its plots",
+        description="Print the tables of a sweep folder and write PNG plots in DIR/report/.",
+    )
+    report.add_argument("folder", nargs="?", metavar="DIR", help="the sweep's results folder")
+    report.add_argument("--no-plots", action="store_true", help="print the tables only")
+    report.set_defaults(func=run_report)
 
 
 def default_folder(name: str, parent: Path = Path("out")) -> Path:
@@ -63,12 +78,6 @@ def _interrupt(signum, frame):
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.spec == REPORT and not Path(REPORT).is_file():
-        return run_report(args)
-    if args.folder is not None:
-        raise UserError(f"unexpected argument {args.folder!r}; give the folder with --out")
-    if args.no_plots:
-        raise UserError("--no-plots is an option of `sweep report`")
     from suav_sitl.sweep import SweepInterrupted, load_spec, run_sweep
 
     spec = load_spec(args.spec)
@@ -95,9 +104,6 @@ def run(args: argparse.Namespace) -> int:
 def run_report(args: argparse.Namespace) -> int:
     if args.folder is None:
         raise UserError("sweep report needs the sweep's folder: suav-sitl sweep report DIR")
-    for option in ("out", "workers", "scheduler"):
-        if getattr(args, option) is not None:
-            raise UserError(f"--{option} is not an option of `sweep report`")
     from suav_sitl.sweep.report import sweep_report
 
     report = sweep_report(args.folder, plots=not args.no_plots)

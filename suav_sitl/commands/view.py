@@ -8,8 +8,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from suav_sitl.commands.common import out_argument
 from suav_sitl.errors import UserError
-from suav_sitl.record import read_log
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -20,14 +20,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "energy, power, bank, shadow, MAVLink). Without an option, opens a viewer window.",
     )
     parser.add_argument("log", metavar="FILE.mcap")
-    parser.add_argument("--save", metavar="OUT.rrd", help="write an .rrd file (works headless)")
+    out_argument(
+        parser, "write an .rrd file, works headless (default: none)", None, "OUT.rrd", old="--save"
+    )
     parser.add_argument("--spawn", action="store_true", help="open a rerun viewer window")
     parser.add_argument("--web", action="store_true", help="serve a web viewer until Ctrl-C")
-    parser.add_argument("--web-port", type=int, default=9090, metavar="PORT", help="(9090)")
+    parser.add_argument(
+        "--web-port", type=int, default=9090, metavar="PORT", help="the web viewer's port"
+    )
     parser.add_argument(
         "--screenshot",
         metavar="OUT.png",
-        help="render the default blueprint headless and save a PNG (needs a Vulkan driver)",
+        help="render the default blueprint headless and save a PNG (needs a Vulkan driver) "
+        "(default: none)",
     )
     parser.add_argument(
         "--at",
@@ -40,22 +45,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from suav_sitl.record import rerun_view
+    from suav_sitl.record import read_log, rerun_view
 
     log = read_log(args.log)
-    spawn = args.spawn or not (args.save or args.web or args.screenshot)
+    spawn = args.spawn or not (args.out or args.web or args.screenshot)
     if spawn and not _has_display():
         raise UserError(
-            "no display for a viewer window; use --save OUT.rrd, --web or --screenshot OUT.png"
+            "no display for a viewer window; use -o OUT.rrd, --web or --screenshot OUT.png"
         )
     if log.truncated:
         print(f"{args.log}: incomplete file ({log.problem}); showing what it holds")
-    if args.save:
-        path = rerun_view.save_rrd(log, args.save)
+    if args.out:
+        path = rerun_view.save_rrd(log, args.out)
         print(f"wrote {path}")
     if args.screenshot:
         with tempfile.TemporaryDirectory() as folder:
-            rrd = Path(args.save) if args.save else rerun_view.save_rrd(log, Path(folder) / "v.rrd")
+            rrd = Path(args.out) if args.out else rerun_view.save_rrd(log, Path(folder) / "v.rrd")
             at = args.at if args.at is not None else _end_time(log)
             try:
                 png = rerun_view.screenshot(rrd, args.screenshot, at=at)
