@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -173,3 +174,106 @@ def test_scenario_option_takes_a_name():
     add_scenario_argument(parser)
     assert scenario_from_args(parser.parse_args(["--scenario", "default"])) == default_scenario()
     assert scenario_from_args(parser.parse_args([])) == default_scenario()
+
+
+# ---------------------------------------------------------------------------------------------
+# --scenario and the positional FILE
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("action", ["show", "check"])
+def test_the_scenario_option_and_the_positional_file_are_the_same(tmp_path, capsys, action):
+    path = write(tmp_path, set_value("", "name", '"mine"')(default_text()), "mine.toml")
+    assert main(["scenario", action, "--scenario", str(path)]) == 0
+    by_option = capsys.readouterr()
+    assert main(["scenario", action, str(path)]) == 0
+    assert capsys.readouterr() == by_option
+    assert "mine" in by_option.out and by_option.err == ""
+
+
+@pytest.mark.parametrize(
+    ("argv", "problem"),
+    [
+        (["scenario", "check"], "a scenario is needed: FILE or --scenario FILE"),
+        (["scenario", "show", "default", "--scenario", "helsinki"], "give the scenario once"),
+    ],
+)
+def test_no_scenario_or_two_is_one_line(capsys, argv, problem):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and problem in captured.err
+
+
+# ---------------------------------------------------------------------------------------------
+# `scenario check` without compiled code, doing every check
+# ---------------------------------------------------------------------------------------------
+
+
+def test_check_imports_no_compiler_and_no_plotting(tmp_path):
+    path = write(tmp_path, default_text(), "good.toml")
+    code = (
+        "import json, sys\nfrom suav_sitl.cli import main\n"
+        f"status = main(['scenario', 'check', {str(path)!r}])\n"
+        "heavy = ('numba', 'scipy', 'matplotlib', 'pandas', 'pvlib', 'pymavlink')\n"
+        "print(json.dumps([status, sorted(m for m in heavy if m in sys.modules)]))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert json.loads(result.stdout.splitlines()[-1]) == [0, []]
+
+
+def random_buildings(rng, count):
+    from suav_sitl.scenario import Building
+
+    exponents = [1.0, 1.5, 2.0, 3.0, 4.7, 16.0, 17.0, 20.0]
+    return tuple(
+        Building(
+            f"b{i}",
+            "superquadric",
+            tuple(rng.uniform(0.0, 100.0, 3)),
+            tuple(rng.uniform(5.0, 30.0, 3)),
+            tuple(rng.choice(exponents, 3)),
+            float(rng.choice([0.0, rng.uniform(-3.0, 3.0)])),
+        )
+        for i in range(count)
+    )
+
+
+@pytest.mark.parametrize("source", ["default", "helsinki", "random"])
+def test_the_clearance_check_has_the_kernels_numbers(source):
+    import numpy as np
+
+    from suav_sitl.buildings import gamma
+    from suav_sitl.scenario import embedded_scenario, gamma_without_compiling
+
+    rng = np.random.default_rng(7)
+    if source == "random":
+        buildings = random_buildings(rng, 30)
+        points = rng.uniform(-20.0, 120.0, (2000, 3))
+    else:
+        buildings = embedded_scenario(source).buildings
+        centres = np.array([b.center for b in buildings])
+        points = np.concatenate([centres + rng.normal(0.0, 5.0, centres.shape), centres])
+    np.testing.assert_array_equal(
+        gamma_without_compiling(points, buildings), gamma(points, buildings)
+    )
+
+
+@pytest.mark.parametrize("source", ["default", "helsinki", "night"])
+def test_the_departure_sun_of_the_warning_is_the_flights(tmp_path, source):
+    from suav_sitl import dynamics
+    from suav_sitl.commands.scenario import scenario_warnings
+    from suav_sitl.scenario import embedded_scenario, load_scenario
+    from suav_sitl.sun import sun_position
+
+    if source == "night":
+        scenario = load_scenario(write(tmp_path, NIGHT(default_text()), "night.toml"))
+    else:
+        scenario = embedded_scenario(source)
+    site = scenario.site
+    sun = sun_position(site.departure, site.latitude_deg, site.longitude_deg, model=site.clock)
+    flown, _ = dynamics.sun_and_sky(scenario, [0.0])
+    assert float(sun.elevation) == float(flown.elevation[0])
+    assert float(sun.azimuth) == float(flown.azimuth[0])
+    assert bool(scenario_warnings(scenario)) == (float(flown.elevation[0]) <= 0.0)

@@ -175,7 +175,5 @@ def test_plan_and_fly_with_track_in_a_windy_scenario_file(plan, tmp_path, capsys
 
 
 def test_an_unknown_guidance_is_a_usage_error(capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["plan-and-fly", "--guidance", "autopilot"])
-    assert exit_info.value.code == 2
+    assert main(["plan-and-fly", "--guidance", "autopilot"]) == 2
     assert "--guidance" in capsys.readouterr().err

@@ -38,8 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="S,W,N,E",
         help="keep buildings overlapping it [deg] (default: every building)",
     )
-    run.add_argument("--start", metavar="LAT,LON", required=True)
-    run.add_argument("--goal", metavar="LAT,LON", required=True)
+    run.add_argument("--start", metavar="LAT,LON", required=True, help="the flight's start [deg]")
+    run.add_argument("--goal", metavar="LAT,LON", required=True, help="the flight's goal [deg]")
     run.add_argument(
         "--flight-height",
         type=float,

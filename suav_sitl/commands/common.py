@@ -159,9 +159,9 @@ def add_scenario_argument(
     embedded default when omitted (unless ``required``). With ``positional``, a positional
     FILE does the same (the older spelling of ``scenario show|check``)."""
     names = ", ".join(embedded_scenario_names())
-    help_text = f"scenario TOML file, or the name of an embedded scenario ({names})"
+    help_text = f"a scenario TOML file, or an embedded scenario's name: {names}"
     if not required:
-        help_text += " (default: the embedded default scenario)"
+        help_text += " (default: the embedded default)"
     parser.add_argument("--scenario", default=None, metavar="FILE", help=help_text)
     if positional:
         parser.add_argument(

@@ -18,14 +18,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("log", help="summarise or check an MCAP flight log")
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     info = actions.add_parser("info", help="print a summary of a flight log")
-    info.add_argument("log", metavar="FILE.mcap")
+    info.add_argument("log", metavar="FILE.mcap", help="a flight log")
     info.set_defaults(func=_info)
     check = actions.add_parser(
         "check",
         help="run the replay checks on a flight log (exit status 1 if one fails)",
         description="Checks: " + ", ".join(CHECK_NAMES) + ". See suav_sitl.record.replay_checks.",
     )
-    check.add_argument("log", metavar="FILE.mcap")
+    check.add_argument("log", metavar="FILE.mcap", help="a flight log")
     check.add_argument(
         "--only",
         action="append",
@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "big-endian time stamp in microseconds since the epoch, here the flight's "
         "departure in UTC plus its time from departure.",
     )
-    export.add_argument("log", metavar="FILE.mcap")
+    export.add_argument("log", metavar="FILE.mcap", help="a flight log")
     export.add_argument(
         "-o",
         "--out",

@@ -19,7 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Convert a flight log to rerun with the default blueprint (3-D scene, "
         "energy, power, bank, shadow, MAVLink). Without an option, opens a viewer window.",
     )
-    parser.add_argument("log", metavar="FILE.mcap")
+    parser.add_argument("log", metavar="FILE.mcap", help="a flight log")
     out_argument(
         parser, "write an .rrd file, works headless (default: none)", None, "OUT.rrd", old="--save"
     )
