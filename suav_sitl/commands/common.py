@@ -137,6 +137,24 @@ def objective_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_budget_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--pop N`` and ``--iters N``: the optimiser's budget, the scenario's by default."""
+    parser.add_argument(
+        "--pop",
+        type=int,
+        default=None,
+        metavar="N",
+        help="population size (default: the scenario's [planner] pop_size)",
+    )
+    parser.add_argument(
+        "--iters",
+        type=int,
+        default=None,
+        metavar="N",
+        help="iterations (default: the scenario's [planner] iterations)",
+    )
+
+
 def out_argument(
     parser: argparse.ArgumentParser,
     what: str,

@@ -12,6 +12,7 @@ from suav_sitl.commands.common import (
     FRONT_METHOD_NAMES,
     METHOD_NAMES,
     METHOD_READINGS,
+    add_budget_arguments,
     add_scenario_argument,
     choice_list,
     method_argument,
@@ -73,20 +74,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _add_budget(parser: argparse.ArgumentParser, out: str) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed, or first seed")
-    parser.add_argument(
-        "--pop",
-        type=int,
-        default=None,
-        metavar="N",
-        help="population size (default: the scenario's [planner] pop_size)",
-    )
-    parser.add_argument(
-        "--iters",
-        type=int,
-        default=None,
-        metavar="N",
-        help="iterations (default: the scenario's [planner] iterations)",
-    )
+    add_budget_arguments(parser)
     out_argument(parser, "output folder", out, "DIR")
 
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 from suav_sitl.commands.common import (
     MISSION_FORMATS,
+    add_budget_arguments,
     add_scenario_argument,
     add_wind_arguments,
     method_argument,
@@ -50,20 +51,7 @@ def add_planning_arguments(parser: argparse.ArgumentParser) -> None:
     method_argument(parser)
     objective_argument(parser)
     parser.add_argument("--seed", type=int, default=0, help="random seed")
-    parser.add_argument(
-        "--pop",
-        type=int,
-        default=None,
-        metavar="N",
-        help="population size (default: the scenario's [planner] pop_size)",
-    )
-    parser.add_argument(
-        "--iters",
-        type=int,
-        default=None,
-        metavar="N",
-        help="iterations (default: the scenario's [planner] iterations)",
-    )
+    add_budget_arguments(parser)
     add_constraint_arguments(parser)
     add_wind_arguments(parser)
 

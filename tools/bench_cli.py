@@ -1,0 +1,134 @@
+"""Benchmark: how fast the command line answers (issue 14: at most 0.5 s each).
+
+Times the whole process, ``python -m suav_sitl ...``, for ``--help``, ``plan --help`` and
+``scenario check`` of the default scenario file: ``--repeats`` runs of each after one warm-up
+(the page cache), best and median. With ``--before TREE``, the same commands run from another
+source tree of the project (e.g. a checkout of the commit before the change) in the same
+session, alternating run by run, so both see the same machine and load. Writes
+tools/results/bench_cli.md.
+
+    python tools/bench_cli.py [--repeats 10] [--before TREE] [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent
+RESULTS = HERE / "tools" / "results" / "bench_cli.md"
+DEFAULT_FILE = "suav_sitl/scenarios/default.toml"
+COMMANDS = {
+    "suav-sitl --help": ["--help"],
+    "suav-sitl plan --help": ["plan", "--help"],
+    f"suav-sitl scenario check {DEFAULT_FILE}": ["scenario", "check", str(HERE / DEFAULT_FILE)],
+}
+TARGET = 0.5  # [s]
+
+
+def run_once(tree: Path, argv: list[str]) -> float:
+    """Wall time [s] of one ``python -m suav_sitl argv`` run in ``tree`` (``-m`` puts the
+    working folder first on the path), with ``tree`` on PYTHONPATH too."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "suav_sitl", *argv],
+        cwd=tree,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        check=True,
+    )
+    return time.perf_counter() - start
+
+
+def commit_of(tree: Path) -> str:
+    result = subprocess.run(
+        ["git", "-C", str(tree), "log", "-1", "--format=%h %s"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    line = result.stdout.strip() or "unknown commit"
+    return line if len(line) <= 70 else line[:67] + "..."
+
+
+def measure(trees: dict[str, Path], repeats: int) -> dict[tuple[str, str], list[float]]:
+    """Seconds of every (tree, command), the trees and commands alternating run by run."""
+    seconds: dict[tuple[str, str], list[float]] = {
+        (name, label): [] for name in trees for label in COMMANDS
+    }
+    for tree in trees.values():
+        for argv in COMMANDS.values():
+            run_once(tree, argv)  # warm-up
+    for _ in range(repeats):
+        for label, argv in COMMANDS.items():
+            for name, tree in trees.items():
+                seconds[(name, label)].append(run_once(tree, argv))
+    return seconds
+
+
+def table(trees: dict[str, Path], seconds: dict[tuple[str, str], list[float]]) -> list[str]:
+    lines = [
+        "| command | tree | best [s] | median [s] | target met (median) |",
+        "|---|---|---:|---:|---|",
+    ]
+    for label in COMMANDS:
+        for name in trees:
+            values = seconds[(name, label)]
+            median = statistics.median(values)
+            met = "yes" if median <= TARGET else "no"
+            lines.append(f"| `{label}` | {name} | {min(values):.3f} | {median:.3f} | {met} |")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=10, help="runs of each command")
+    parser.add_argument(
+        "--before", type=Path, default=None, help="another source tree to time alongside"
+    )
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    args = parser.parse_args(argv)
+    trees = {"after": HERE}
+    if args.before is not None:
+        trees = {"before": args.before.resolve(), "after": HERE}
+    load_before = os.getloadavg()
+    seconds = measure(trees, args.repeats)
+    load_after = os.getloadavg()
+    rows = table(trees, seconds)
+    print("\n".join(rows))
+    if args.no_write:
+        return 0
+    described = "; ".join(f"{name}: {commit_of(tree)}" for name, tree in trees.items())
+    text = [
+        "# How fast the command line answers (issue 14)",
+        "",
+        f"Whole process, `python -m suav_sitl ...`, {args.repeats} runs of each command after "
+        "one warm-up, the trees alternating run by run in one session. Target: at most "
+        f"{TARGET} s. Produced by `python tools/bench_cli.py --before TREE`.",
+        "",
+        *rows,
+        "",
+        f"Trees: {described} (after: with its uncommitted changes, if any).",
+        "",
+        f"Machine: {platform.machine()}, {os.cpu_count()} logical CPUs, shared with other work "
+        f"while measured: load average {load_before[0]:.2f} at the start, {load_after[0]:.2f} "
+        f"at the end (1-minute). Python {platform.python_version()}; measured "
+        f"{dt.date.today().isoformat()}.",
+        "",
+    ]
+    RESULTS.write_text("\n".join(text), encoding="utf-8")
+    print(f"wrote {RESULTS.relative_to(HERE)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
