@@ -7,7 +7,10 @@ source tree of the project (e.g. a checkout of the commit before the change) in 
 session, alternating run by run, so both see the same machine and load. Writes
 tools/results/bench_cli.md.
 
-    python tools/bench_cli.py [--repeats 10] [--before TREE] [--no-write]
+    python tools/bench_cli.py [--repeats 10] [--before TREE [--before-label TEXT]] [--no-write]
+
+A tree of the commit before, without touching the repository's worktrees:
+``mkdir /tmp/base && git archive BASE | tar -x -C /tmp/base``.
 """
 
 from __future__ import annotations
@@ -95,6 +98,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--before", type=Path, default=None, help="another source tree to time alongside"
     )
+    parser.add_argument(
+        "--before-label",
+        default=None,
+        help="what the --before tree is, when it is not a git checkout (e.g. an archive)",
+    )
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
     trees = {"after": HERE}
@@ -107,7 +115,10 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(rows))
     if args.no_write:
         return 0
-    described = "; ".join(f"{name}: {commit_of(tree)}" for name, tree in trees.items())
+    labels = {name: commit_of(tree) for name, tree in trees.items()}
+    if args.before_label:
+        labels["before"] = args.before_label
+    described = "; ".join(f"{name}: {label}" for name, label in labels.items())
     text = [
         "# How fast the command line answers (issue 14)",
         "",
