@@ -80,6 +80,10 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     parser = Parser(
         prog="suav-sitl",
         description="Plan, fly and replay energy-aware paths of solar-powered UAVs over cities.",
+        epilog="A command that reads a scenario takes --scenario FILE|NAME; one that writes a "
+        "file or folder takes -o/--out, except sitl and plan-and-fly: there --out "
+        "udp:HOST:PORT is the MAVLink out, as in ArduPilot's SITL and MAVProxy, and their "
+        "files are --log and --tlog. `suav-sitl COMMAND --help` shows each option's default.",
     )
     parser.add_argument("--version", action=VersionAction)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)

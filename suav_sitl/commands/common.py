@@ -77,14 +77,17 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(f"{message}{where}")
 
 
-def choice(kind: str, names: Sequence[str], also: Sequence[str] = ()) -> Callable[[str], str]:
+def choice(
+    kind: str, names: Sequence[str], also: Sequence[str] = (), any_case: bool = False
+) -> Callable[[str], str]:
     """An argparse ``type`` that accepts one of ``names`` (or of ``also``, spellings not
-    listed, such as ``iwoa:elite``) and refuses anything else in one line naming them."""
+    listed, such as ``iwoa:elite``; in any case with ``any_case``) and refuses anything else
+    in one line naming them."""
     accepted = frozenset((*names, *also))
     listed = ", ".join(names) + (f" (or {', '.join(also)})" if also else "")
 
     def parse(text: str) -> str:
-        if text not in accepted:
+        if (text.lower() if any_case else text) not in accepted:
             raise argparse.ArgumentTypeError(f"unknown {kind} {text!r}; use one of {listed}")
         return text
 
@@ -92,9 +95,11 @@ def choice(kind: str, names: Sequence[str], also: Sequence[str] = ()) -> Callabl
     return parse
 
 
-def choice_list(kind: str, names: Sequence[str], also: Sequence[str] = ()) -> Callable[[str], str]:
+def choice_list(
+    kind: str, names: Sequence[str], also: Sequence[str] = (), any_case: bool = False
+) -> Callable[[str], str]:
     """Like :func:`choice`, for a comma-separated list of them (returned as given)."""
-    one = choice(kind, names, also)
+    one = choice(kind, names, also, any_case)
 
     def parse(text: str) -> str:
         items = [item.strip() for item in text.split(",") if item.strip()]

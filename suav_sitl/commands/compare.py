@@ -62,7 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_scenario_argument(front)
     front.add_argument(
         "--method",
-        type=choice_list("front method", FRONT_METHOD_NAMES),
+        type=choice_list("front method", FRONT_METHOD_NAMES, any_case=True),
         default="nsga2",
         metavar="|".join(FRONT_METHOD_NAMES),
         help="nsga2 or mowoa, or both as nsga2,mowoa",
