@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 from suav_sitl.sitl.link import LinkError
@@ -19,6 +20,7 @@ if TYPE_CHECKING:
 
 COMMAND_TIMEOUT = 1.0  # [s] per COMMAND_LONG attempt
 COMMAND_RETRIES = 3
+INTERVAL_TIMEOUT = 0.2  # [s] per SET_MESSAGE_INTERVAL attempt (best effort, see set_intervals)
 
 
 def command(
@@ -33,12 +35,47 @@ def command(
                 VEHICLE_SYSTEM, VEHICLE_COMPONENT, command, confirmation, *values
             )
         )
-        ack = link.wait_for(
-            lambda m: m.get_type() == "COMMAND_ACK" and m.command == command, timeout
-        )
+        ack = link.wait_for(_acknowledges(command), timeout)
         if ack is not None:
             return int(ack.result)
     raise LinkError(f"the vehicle did not acknowledge {enum_name('MAV_CMD', command)}")
+
+
+def set_intervals(link: GroundLink, intervals_us: Mapping[int, int], attempts: int = 3) -> int:
+    """SET_MESSAGE_INTERVAL of each message id to its interval [us] (0: the vehicle's
+    default), each sent up to ``attempts`` times until acknowledged; returns how many were
+    acknowledged as accepted. Best effort: a vehicle that did not take a rate keeps sending
+    that message at its default rate, which costs only bandwidth."""
+    accepted = 0
+    for msg_id, interval_us in intervals_us.items():
+        for confirmation in range(attempts):
+            link.send(
+                mavlink.MAVLink_command_long_message(
+                    VEHICLE_SYSTEM,
+                    VEHICLE_COMPONENT,
+                    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                    confirmation,
+                    msg_id,
+                    interval_us,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                )
+            )
+            ack = link.wait_for(
+                _acknowledges(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL), INTERVAL_TIMEOUT
+            )
+            if ack is not None:
+                accepted += int(ack.result) == mavlink.MAV_RESULT_ACCEPTED
+                break
+    return accepted
+
+
+def _acknowledges(command: int):
+    """A match for ``link.wait_for``: the COMMAND_ACK of ``command``."""
+    return lambda m: m.get_type() == "COMMAND_ACK" and m.command == command
 
 
 def require(link: GroundLink, command_id: int, *params: float, what: str) -> None:

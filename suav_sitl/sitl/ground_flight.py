@@ -10,7 +10,10 @@ may so run more or fewer steps than the plan.
   a command whose telemetry does not come (the vehicle flies a repeat only once). Record k-1
   (state k-1, its bank, power and wind, exact) gives state k =
   :func:`suav_sitl.dynamics.advance` (state k-1, record k-1) exactly, so the mode sees the
-  true state.
+  true state. For the flight the link asks the vehicle (SET_MESSAGE_INTERVAL) for only
+  what makes an exact record at every step (:data:`LOCKSTEP_EVERY_STEP`); the rest of the
+  telemetry comes at the usual 10 Hz of wall time (:data:`LOCKSTEP_OTHERS`) meanwhile, and
+  the vehicle's defaults are restored after the flight.
 - realtime (``speed=N``, 1 for real time): command k, stamped with t_k, leaves a little
   before the vehicle flies step k on its own clock (every dT / N seconds of wall time); the
   vehicle holds it until step k. The mode sees an estimate of state k: the latest record
@@ -30,10 +33,12 @@ import numpy as np
 from suav_sitl import dynamics
 from suav_sitl.guidance import L1Gains, make_guidance
 from suav_sitl.sitl.flight_result import FlightResult, compare
+from suav_sitl.sitl.ground_commands import set_intervals
 from suav_sitl.sitl.ground_telemetry import TelemetryState
 from suav_sitl.sitl.link import LinkError
-from suav_sitl.sitl.mav import quaternion_roll, roll_quaternion
+from suav_sitl.sitl.mav import mavlink, quaternion_roll, roll_quaternion
 from suav_sitl.sitl.mission import mission_from_plan
+from suav_sitl.sitl.telemetry import TELEMETRY_IDS, TELEMETRY_PERIOD
 
 if TYPE_CHECKING:
     from suav_sitl.guidance import Guidance
@@ -50,6 +55,15 @@ STEP_RETRIES = 30
 PREVIEW_OFFSET = 1e-3  # [rad] lockstep: the pre-arming roll differs from step 0's by this
 REALTIME_LEAD = 0.02  # [s] of wall time: realtime roll commands leave this much early ...
 REALTIME_LEAD_STEPS = 10  # ... but at most this many steps (the vehicle holds them till due)
+#: Lockstep: the telemetry each step needs (its exact TUNNEL records and GLOBAL_POSITION_INT,
+#: see :data:`suav_sitl.sitl.ground_telemetry.EXACT_SET`) ...
+LOCKSTEP_EVERY_STEP = frozenset(
+    {mavlink.MAVLINK_MSG_ID_TUNNEL, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT}
+)
+#: ... and the rest of the telemetry set, asked for at 10 Hz of wall time [us] meanwhile.
+LOCKSTEP_OTHERS = dict.fromkeys(
+    sorted(TELEMETRY_IDS - LOCKSTEP_EVERY_STEP), round(TELEMETRY_PERIOD * 1e6)
+)
 
 
 class _Pilot:
@@ -141,6 +155,8 @@ def fly(
     dt = float(plan.scenario.flight.dt)
     link.dt = dt
     collector = link.collector
+    if speed is None:
+        set_intervals(link, LOCKSTEP_OTHERS)
     link.set_mode("GUIDED")
     # The first roll goes before arming, so step 0 already flies its bank; in lockstep its
     # answer tells the vehicle's current step n0.
@@ -176,6 +192,8 @@ def fly(
         _fly_realtime(link, pilot, stamp, n0, dt / speed, start)
     wall = time.monotonic() - start
     link.disarm()
+    if speed is None:
+        set_intervals(link, dict.fromkeys(LOCKSTEP_OTHERS, 0))
     last = stamp(len(pilot.sent) - 1)
     flown = [
         _shifted(s, n0 * dt)

@@ -1,10 +1,13 @@
 """The ground side of the vehicle's telemetry: its messages assembled into flight records.
 
-A record is complete when every message of one ``time_boot_ms`` has come: the position and
-attitude messages and the flight record's NAMED_VALUE_FLOAT/INT
-(:data:`suav_sitl.flight_record.NAMED_FLOATS`, :data:`~suav_sitl.flight_record.NAMED_INTS`).
-When the exact TUNNEL record of that step came too (and the vehicle's dT is known), the
-record is taken from it, in double precision; otherwise from the float32 fields.
+A record is complete when the messages of one ``time_boot_ms`` that make it have come:
+either its two exact TUNNEL records (the step and its wind; the vehicle's dT must be known)
+and GLOBAL_POSITION_INT (:data:`EXACT_SET`), or the position and attitude messages and the
+flight record's NAMED_VALUE_FLOAT/INT (:data:`suav_sitl.flight_record.NAMED_FLOATS`,
+:data:`~suav_sitl.flight_record.NAMED_INTS`; :data:`FLOAT32_SET`). When the exact TUNNEL
+record of that step came, the record is taken from it, in double precision; otherwise from
+the float32 fields. A float32 record never replaces an exact one of the same time (the rest
+of a set whose exact part came first).
 """
 
 from __future__ import annotations
@@ -31,6 +34,10 @@ from suav_sitl.flight_record import (
 #: The standard messages of a telemetry set that carry its time stamp and the pose.
 TIMED = ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE")
 _NAMED = ("NAMED_VALUE_FLOAT", "NAMED_VALUE_INT")
+#: The parts of an exact record: what a lockstep ground link needs of each step.
+EXACT_SET = ("TUNNEL", "TUNNEL_WIND", "GLOBAL_POSITION_INT")
+#: The parts of a record from the float32 telemetry.
+FLOAT32_SET = (*TIMED, *NAMED_FLOATS, *NAMED_INTS)
 
 
 @dataclass(frozen=True)
@@ -85,10 +92,10 @@ class TelemetryCollector:
         if kind in TIMED or kind in _NAMED:
             return self._collect(kind, message)
         if kind == "TUNNEL" and self.dt:
-            self._exact(message)
+            return self._exact(message)
         return None
 
-    def _exact(self, message) -> None:
+    def _exact(self, message) -> TelemetryState | None:
         """Keep a step's exact record (or its exact wind) until its set is complete."""
         if message.payload_type == TUNNEL_PAYLOAD_TYPE:
             record, command = unpack_tunnel(message.payload, self.dt)
@@ -97,10 +104,13 @@ class TelemetryCollector:
             k, part = unpack_wind_tunnel(message.payload)
             stamp = round(k * self.dt * 1000.0)
         else:
-            return
-        if stamp >= self.last_ms:
-            kind = "TUNNEL" if message.payload_type == TUNNEL_PAYLOAD_TYPE else "TUNNEL_WIND"
-            self._pending.setdefault(stamp, {})[kind] = part
+            return None
+        if stamp < self.last_ms:
+            return None
+        kind = "TUNNEL" if message.payload_type == TUNNEL_PAYLOAD_TYPE else "TUNNEL_WIND"
+        parts = self._pending.setdefault(stamp, {})
+        parts[kind] = part
+        return self._complete(stamp, parts)
 
     def _collect(self, kind: str, message) -> TelemetryState | None:
         stamp = int(message.time_boot_ms)
@@ -111,10 +121,17 @@ class TelemetryCollector:
             parts[kind] = message
         else:
             parts[message.name] = message.value
-        if not all(n in parts for n in (*TIMED, *NAMED_FLOATS, *NAMED_INTS)):
+        return self._complete(stamp, parts)
+
+    def _complete(self, stamp: int, parts: dict) -> TelemetryState | None:
+        """The new record of ``parts`` when they make one (see the module docstring)."""
+        exact = self.dt and all(n in parts for n in EXACT_SET)
+        if not exact and not all(n in parts for n in FLOAT32_SET):
             return None
         for older in [s for s in self._pending if s <= stamp]:
             del self._pending[older]
+        if stamp == self.last_ms and "TUNNEL" not in parts and self.states[-1].exact:
+            return None  # the float32 rest of a set whose exact record came first
         state = _state(stamp, parts)
         self.completions += 1
         if stamp == self.last_ms:

@@ -15,7 +15,7 @@ import errno
 import select
 import socket
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Container, Mapping
 from dataclasses import dataclass
 
 from suav_sitl.errors import UserError
@@ -26,6 +26,9 @@ HOST = "127.0.0.1"
 MAX_DATAGRAMS_PER_CALL = 512
 RECEIVE_BUFFER = 1 << 20  # [bytes] asked for on the vehicle's socket
 _MAX_DATAGRAM = 65535
+#: [bytes] the most that :meth:`UdpLink.send_together` puts in one datagram: under the
+#: loopback and Ethernet MTU (1500 bytes less the IP and UDP headers), so none is fragmented.
+DATAGRAM_PAYLOAD = 1400
 
 Address = tuple[str, int]
 
@@ -159,6 +162,32 @@ class UdpLink:
                 observer("tx", message, frame, address)
         self.counters.messages_out += 1
         return frame
+
+    def send_together(self, messages: list, wanted: Mapping[Address, Container[int]]) -> None:
+        """Send ``messages``, each packed once, to every address of ``wanted`` the ones whose
+        ids it wants, the frames of each address together in as few datagrams of at most
+        :data:`DATAGRAM_PAYLOAD` bytes as they fit (a UDP datagram may carry several MAVLink
+        frames; pymavlink, MAVProxy and MAVSDK read them all)."""
+        packed = []
+        for message in messages:
+            msg_id = message.get_msgId()
+            to = [address for address, ids in wanted.items() if msg_id in ids]
+            if to:
+                packed.append((message, self.pack(message), to))
+                self.counters.messages_out += 1
+        for address in wanted:
+            datagram = b""
+            for message, frame, to in packed:
+                if address not in to:
+                    continue
+                if datagram and len(datagram) + len(frame) > DATAGRAM_PAYLOAD:
+                    self.send_frame(datagram, address)
+                    datagram = b""
+                datagram += frame
+                for observer in self.observers:
+                    observer("tx", message, frame, address)
+            if datagram:
+                self.send_frame(datagram, address)
 
     def send_frame(self, frame: bytes, address: Address) -> None:
         """Send raw bytes (already a frame, or anything at all) to ``address``."""

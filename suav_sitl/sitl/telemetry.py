@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import time
 import zlib
+from collections.abc import Collection
 
 from suav_sitl import __version__, dynamics
 from suav_sitl.flight_record import (
@@ -132,6 +133,7 @@ class Telemetry:
         self.boot = boot
         self.last_sent = -math.inf
         self.rates = StreamRates()
+        self._builders = self._make_builders()
 
     def heartbeat(self):
         """HEARTBEAT: ArduPlane's mode flags for the vehicle's mode, armed or not.
@@ -157,108 +159,149 @@ class Telemetry:
             3,
         )
 
-    def messages(self) -> list:
-        """The telemetry set of the current record (what goes out at 10 Hz)."""
+    def messages(self, wanted: Collection[int] | None = None) -> list:
+        """The telemetry set of the current record (what goes out at 10 Hz), in its order;
+        only the messages whose ids are in ``wanted`` when it is given (the others are not
+        built at all)."""
         record = self.vehicle.record
         t_ms = round(float(record["t"]) * 1000.0)
+        out = []
+        for msg_id, build in self._builders:
+            if wanted is None or msg_id in wanted:
+                built = build(t_ms, record)
+                if isinstance(built, list):
+                    out.extend(built)
+                else:
+                    out.append(built)
+        return out
+
+    def _make_builders(self) -> tuple:
+        """(message id, builder) of the telemetry set, in the order it goes out."""
+        ids = mavlink
+        return (
+            (ids.MAVLINK_MSG_ID_TUNNEL, self._exact_records),
+            (ids.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, self._global_position),
+            (ids.MAVLINK_MSG_ID_LOCAL_POSITION_NED, self._local_position),
+            (ids.MAVLINK_MSG_ID_ATTITUDE, self._attitude),
+            (ids.MAVLINK_MSG_ID_VFR_HUD, self._vfr_hud),
+            (ids.MAVLINK_MSG_ID_WIND, lambda t_ms, record: _wind_message(record)),
+            (ids.MAVLINK_MSG_ID_SYS_STATUS, self._sys_status),
+            (ids.MAVLINK_MSG_ID_BATTERY_STATUS, self._battery_status),
+            (ids.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, _named_floats),
+            (ids.MAVLINK_MSG_ID_NAMED_VALUE_INT, _named_ints),
+        )
+
+    def _exact_records(self, t_ms: int, record) -> list:
+        """The two TUNNEL messages: the step's record and its wind, in double precision."""
         k = round(float(record["t"]) / self.scenario.flight.dt)
-        exact = mavlink.MAVLink_tunnel_message(
-            0,
-            0,
-            TUNNEL_PAYLOAD_TYPE,
-            TUNNEL_STRUCT.size,
-            pack_tunnel(k, record, self.vehicle.command),
-        )
-        exact_wind = mavlink.MAVLink_tunnel_message(
-            0, 0, TUNNEL_WIND_PAYLOAD_TYPE, TUNNEL_WIND_STRUCT.size, pack_wind_tunnel(k, record)
-        )
         return [
-            exact,
-            exact_wind,
-            *self._pose_and_battery(t_ms, record),
-            *_flight_data(t_ms, record),
+            mavlink.MAVLink_tunnel_message(
+                0,
+                0,
+                TUNNEL_PAYLOAD_TYPE,
+                TUNNEL_STRUCT.size,
+                pack_tunnel(k, record, self.vehicle.command),
+            ),
+            mavlink.MAVLink_tunnel_message(
+                0, 0, TUNNEL_WIND_PAYLOAD_TYPE, TUNNEL_WIND_STRUCT.size, pack_wind_tunnel(k, record)
+            ),
         ]
 
-    def _pose_and_battery(self, t_ms: int, record) -> list:
-        """The standard messages: position, attitude, HUD, system and battery status."""
-        aircraft = self.scenario.aircraft
-        x, y, z = float(record["x"]), float(record["y"]), float(record["z"])
-        heading, bank = float(record["heading"]), float(record["bank"])
-        speed = aircraft.speed
-        # Over the ground: the air velocity along the heading plus the wind.
+    def _ground_velocity(self, record) -> tuple[float, float]:
+        """(north, east) [m/s] over the ground: the air velocity along the heading plus the
+        wind."""
+        speed, heading = self.scenario.aircraft.speed, float(record["heading"])
         vn = speed * math.cos(heading) + float(record["wind_north"])
         ve = speed * math.sin(heading) + float(record["wind_east"])
-        ground_speed = math.hypot(vn, ve)
+        return vn, ve
+
+    def _global_position(self, t_ms: int, record):
+        x, y, z = float(record["x"]), float(record["y"]), float(record["z"])
+        vn, ve = self._ground_velocity(record)
         lat, lon, _ = local_to_geodetic(self.scenario, x, y, 0.0)
-        heading_deg = math.degrees(heading) % 360.0
+        heading_deg = math.degrees(float(record["heading"])) % 360.0
+        return mavlink.MAVLink_global_position_int_message(
+            t_ms,
+            round(float(lat) * 1e7),
+            round(float(lon) * 1e7),
+            round(z * 1000.0),
+            round(z * 1000.0),
+            round(vn * 100.0),
+            round(ve * 100.0),
+            0,
+            round(heading_deg * 100.0) % 36000,
+        )
+
+    def _local_position(self, t_ms: int, record):
+        vn, ve = self._ground_velocity(record)
+        x, y, z = float(record["x"]), float(record["y"]), float(record["z"])
+        return mavlink.MAVLink_local_position_ned_message(t_ms, x, y, -z, vn, ve, 0.0)
+
+    def _attitude(self, t_ms: int, record):
+        heading, bank = float(record["heading"]), float(record["bank"])
         yaw = float(dynamics.wrap_angle(heading))
-        energy = float(record["energy"])
+        rate = float(dynamics.turn_rate(bank, self.scenario.aircraft.speed))
+        return mavlink.MAVLink_attitude_message(t_ms, bank, 0.0, yaw, 0.0, 0.0, rate)
+
+    def _vfr_hud(self, t_ms: int, record):
+        speed = self.scenario.aircraft.speed
+        ground_speed = math.hypot(*self._ground_velocity(record))
+        heading_deg = math.degrees(float(record["heading"])) % 360.0
+        z = float(record["z"])
+        return mavlink.MAVLink_vfr_hud_message(
+            speed, ground_speed, round(heading_deg) % 360, 0, z, 0.0
+        )
+
+    def _remaining(self, record) -> int:
+        """battery_remaining [%] of the stored energy (-1 without a capacity)."""
         capacity = self.vehicle.params["BATT_CAPACITY"]
-        remaining = -1 if capacity <= 0 else int(max(0.0, min(100.0, 100.0 * energy / capacity)))
-        consumed_hj = round((aircraft.initial_energy - energy) / 100.0)
+        energy = float(record["energy"])
+        return -1 if capacity <= 0 else int(max(0.0, min(100.0, 100.0 * energy / capacity)))
+
+    def _sys_status(self, t_ms: int, record):
+        counters = self.peers.link.counters
+        errors = min(counters.bad_frames + counters.unknown_ids, 65535)
+        remaining = self._remaining(record)
+        return mavlink.MAVLink_sys_status_message(
+            0, 0, 0, 0, 65535, -1, remaining, 0, errors, 0, 0, 0, 0
+        )
+
+    def _battery_status(self, t_ms: int, record):
+        energy = float(record["energy"])
+        consumed_hj = round((self.scenario.aircraft.initial_energy - energy) / 100.0)
         charge = (
             mavlink.MAV_BATTERY_CHARGE_STATE_OK
             if energy > 0
             else mavlink.MAV_BATTERY_CHARGE_STATE_CRITICAL
         )
-        counters = self.peers.link.counters
-        errors = min(counters.bad_frames + counters.unknown_ids, 65535)
-        return [
-            mavlink.MAVLink_global_position_int_message(
-                t_ms,
-                round(float(lat) * 1e7),
-                round(float(lon) * 1e7),
-                round(z * 1000.0),
-                round(z * 1000.0),
-                round(vn * 100.0),
-                round(ve * 100.0),
-                0,
-                round(heading_deg * 100.0) % 36000,
-            ),
-            mavlink.MAVLink_local_position_ned_message(t_ms, x, y, -z, vn, ve, 0.0),
-            mavlink.MAVLink_attitude_message(
-                t_ms, bank, 0.0, yaw, 0.0, 0.0, float(dynamics.turn_rate(bank, speed))
-            ),
-            mavlink.MAVLink_vfr_hud_message(
-                speed, ground_speed, round(heading_deg) % 360, 0, z, 0.0
-            ),
-            _wind_message(record),
-            mavlink.MAVLink_sys_status_message(
-                0, 0, 0, 0, 65535, -1, remaining, 0, errors, 0, 0, 0, 0
-            ),
-            mavlink.MAVLink_battery_status_message(
-                0,
-                mavlink.MAV_BATTERY_FUNCTION_ALL,
-                mavlink.MAV_BATTERY_TYPE_UNKNOWN,
-                32767,
-                [65535] * 10,
-                -1,
-                -1,
-                max(-(2**31), min(2**31 - 1, consumed_hj)),
-                remaining,
-                0,
-                charge,
-                [0, 0, 0, 0],
-                0,
-                0,
-            ),
-        ]
+        return mavlink.MAVLink_battery_status_message(
+            0,
+            mavlink.MAV_BATTERY_FUNCTION_ALL,
+            mavlink.MAV_BATTERY_TYPE_UNKNOWN,
+            32767,
+            [65535] * 10,
+            -1,
+            -1,
+            max(-(2**31), min(2**31 - 1, consumed_hj)),
+            self._remaining(record),
+            0,
+            charge,
+            [0, 0, 0, 0],
+            0,
+            0,
+        )
 
     def send(self, address: Address | None, now: float | None = None) -> None:
         """Send the telemetry set to ``address``, or to every peer when it is None, each
-        peer getting the messages its rates make due (:class:`StreamRates`)."""
+        peer getting the messages its rates make due (:class:`StreamRates`), together in one
+        datagram; a message due for no peer is not even built."""
         targets = [address] if address is not None else self.peers.targets()
         if not targets:
             return
         now = time.monotonic() if now is None else now
         self.last_sent = now
-        messages = self.messages()
-        ids = {m.get_msgId() for m in messages}
-        due = {target: self.rates.due(target, ids, now) for target in targets}
-        for message in messages:
-            to = [target for target in targets if message.get_msgId() in due[target]]
-            if to:
-                self.peers.link.send(message, to)
+        due = {target: self.rates.due(target, TELEMETRY_IDS, now) for target in targets}
+        self.peers.link.send_together(self.messages(set().union(*due.values())), due)
 
     def send_autopilot_version(self, address: Address) -> None:
         numbers = [int(p) if p.isdigit() else 0 for p in __version__.split(".")[:3]]
@@ -309,14 +352,17 @@ def _wind_message(record):
     return mavlink.MAVLink_wind_message(from_deg, math.hypot(north, east), record["wind_up"])
 
 
-def _flight_data(t_ms: int, record) -> list:
-    """The flight record's NAMED_VALUE_FLOATs and NAMED_VALUE_INTs, as the record names them."""
-    messages = [
+def _named_floats(t_ms: int, record) -> list:
+    """The flight record's NAMED_VALUE_FLOATs, as the record names them."""
+    return [
         mavlink.MAVLink_named_value_float_message(t_ms, name.encode(), float(record[key]))
         for name, key in NAMED_FLOATS.items()
     ]
-    messages += [
+
+
+def _named_ints(t_ms: int, record) -> list:
+    """The flight record's NAMED_VALUE_INTs, as the record names them."""
+    return [
         mavlink.MAVLink_named_value_int_message(t_ms, name.encode(), int(record[key]))
         for name, key in NAMED_INTS.items()
     ]
-    return messages
