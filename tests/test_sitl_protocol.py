@@ -281,13 +281,14 @@ def test_fuzz_never_stops_the_vehicle_nor_corrupts_its_mission(sitl, mission_ite
         assert ground.wait_for(lambda m: m.get_type() == "HEARTBEAT", 2.0) is not None
 
 
-def test_upload_through_a_lossy_link_completes_by_retries(sitl, mission_items):
+def test_upload_through_a_lossy_link_completes_by_retries(sitl, scenario):
     # Which datagrams the seeded proxy drops depends on how telemetry interleaves with the
-    # upload; with 2n + 2 mission datagrams at 20 % loss, the chance that none of them is
-    # dropped (and no retry is needed) is 0.8^(2n + 2), below 1e-4 for n = 20.
-    items = mission_items[:20]
-    assert len(items) == 20
-    with LossyProxy(sitl.port, drop=0.2, seed=7) as proxy, GroundLink(proxy.port) as ground:
+    # upload; with 2n + 2 mission datagrams at 30 % loss, the chance that none of them is
+    # dropped (and no retry is needed) is 0.7^(2n + 2), below 1e-9 for n = 30.
+    plan = plan_from_banks(scenario, weaving_banks(scenario, 60.0, seed=5))
+    items = mission_from_plan(plan).wire_items()[:30]
+    assert len(items) == 30
+    with LossyProxy(sitl.port, drop=0.3, seed=7) as proxy, GroundLink(proxy.port) as ground:
         ground.connect(timeout=5.0)
         requests_before = sitl.link.counters.messages_out
         resent = ground.upload_mission(items)

@@ -29,7 +29,6 @@ a recorder bug cannot crash a flight.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time
 import warnings
@@ -51,7 +50,7 @@ from suav_sitl.sitl.mav import (
 )
 from suav_sitl.sitl.mission import MissionItem
 
-#: Rounds of COMMAND_LONG retries before a command is given up (see GroundLink.command).
+#: Rounds of COMMAND_RETRIES attempts before a command is given up (see GroundLink.command).
 COMMAND_ROUNDS = 4
 
 __all__ = [
@@ -281,14 +280,13 @@ class GroundLink:
     def command(self, command: int, *params: float, timeout: float = COMMAND_TIMEOUT) -> int:
         """Send COMMAND_LONG (retrying) and return the COMMAND_ACK result.
 
-        The commands the link sends are idempotent (a mode, arming), so a command whose
-        retries all went unanswered is tried again, :data:`COMMAND_ROUNDS` times in all:
-        on a link that loses 30 % of the datagrams each way, one attempt in two is answered.
+        The commands the link sends are idempotent (a mode, arming), so it sends one up to
+        :data:`COMMAND_ROUNDS` x :data:`~suav_sitl.sitl.ground_commands.COMMAND_RETRIES`
+        times, each retransmission with its confirmation one higher: on a link that loses
+        30 % of the datagrams each way, one attempt in two is answered.
         """
-        for _ in range(COMMAND_ROUNDS - 1):
-            with contextlib.suppress(LinkError):
-                return ground_commands.command(self, command, *params, timeout=timeout)
-        return ground_commands.command(self, command, *params, timeout=timeout)
+        attempts = COMMAND_ROUNDS * ground_commands.COMMAND_RETRIES
+        return ground_commands.command(self, command, *params, timeout=timeout, attempts=attempts)
 
     def set_mode(self, mode: str) -> None:
         ground_commands.set_mode(self, mode)
@@ -307,8 +305,9 @@ class GroundLink:
         """Upload ``items`` by the mission protocol; returns how many messages were resent.
 
         Each request is answered with the item it asks for; on a timeout the last message is
-        sent again (5 times at most), and an upload the vehicle cancels is started again
-        (3 attempts). Raises :class:`LinkError` when it does not succeed.
+        sent again, for as long as the vehicle answers and the upload gets further (see
+        :mod:`~suav_sitl.sitl.ground_mission`), and an upload the vehicle cancels is started
+        again. Raises :class:`LinkError` when it does not succeed.
         """
         return ground_mission.upload(self, items)
 

@@ -24,12 +24,19 @@ INTERVAL_TIMEOUT = 0.2  # [s] per SET_MESSAGE_INTERVAL attempt (best effort, see
 
 
 def command(
-    link: GroundLink, command: int, *params: float, timeout: float = COMMAND_TIMEOUT
+    link: GroundLink,
+    command: int,
+    *params: float,
+    timeout: float = COMMAND_TIMEOUT,
+    attempts: int = COMMAND_RETRIES,
 ) -> int:
-    """Send COMMAND_LONG (retrying, with the confirmation count) and return the COMMAND_ACK
-    result. Raises :class:`LinkError` when no acknowledgement comes."""
+    """Send COMMAND_LONG up to ``attempts`` times, each waiting ``timeout`` [s], and return
+    the COMMAND_ACK result. As MAVLink specifies, the first transmission has confirmation 0
+    and each retransmission one more (up to 255). Raises :class:`LinkError` when no
+    acknowledgement comes."""
     values = [float(p) for p in params] + [0.0] * (7 - len(params))
-    for confirmation in range(COMMAND_RETRIES):
+    for attempt in range(attempts):
+        confirmation = min(attempt, 255)
         link.send(
             mavlink.MAVLink_command_long_message(
                 VEHICLE_SYSTEM, VEHICLE_COMPONENT, command, confirmation, *values

@@ -1,12 +1,16 @@
 """The ground link's mission client: upload, download and clear (mission type MISSION).
 
 Upload: MISSION_COUNT, then each MISSION_REQUEST(_INT) is answered with the item it asks
-for; on a timeout the last message is sent again (:data:`MISSION_RETRIES` times at most),
-and an upload the vehicle cancels is started again (:data:`UPLOAD_ATTEMPTS` attempts).
+for; on a timeout the last message is sent again. The budget is one of time and progress,
+not a count of resends: an attempt goes on while the vehicle answers at all (it ends after
+:data:`MISSION_RETRIES` timeouts in a row) and asks for a new item at least every
+:data:`MISSION_STALL_TIMEOUT`; an upload the vehicle cancels is started again, up to
+:data:`UPLOAD_ATTEMPTS` attempts in a row that got no further than the best before.
 """
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING
 
 from suav_sitl.sitl.link import LinkError
@@ -19,6 +23,7 @@ if TYPE_CHECKING:
 MISSION_TIMEOUT = 1.5  # [s] mission protocol default timeout (MISSION_COUNT, REQUEST_LIST)
 MISSION_ITEM_TIMEOUT = 0.5  # [s] waiting for the next request or item
 MISSION_RETRIES = 5
+MISSION_STALL_TIMEOUT = 10.0  # [s] an upload attempt that asks for no new item this long ends
 UPLOAD_ATTEMPTS = 3
 
 _MISSION = mavlink.MAV_MISSION_TYPE_MISSION
@@ -27,18 +32,21 @@ _MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 def upload(link: GroundLink, items: list[MissionItem]) -> int:
     """Upload ``items``; returns how many messages were resent. Raises :class:`LinkError`
     when it does not succeed."""
-    resent = 0
-    for _attempt in range(UPLOAD_ATTEMPTS):
+    resent, best, fruitless = 0, -1, 0
+    while fruitless < UPLOAD_ATTEMPTS:
         last = mavlink.MAVLink_mission_count_message(
             VEHICLE_SYSTEM, VEHICLE_COMPONENT, len(items), _MISSION
         )
         link.send(last)
         timeout, retries, sent_last = MISSION_TIMEOUT, 0, not items
+        asked, progress_at = -1, time.monotonic()
         while True:
             reply = link.wait_for(_mission_reply, timeout)
             if reply is None:
                 retries += 1
-                if retries > MISSION_RETRIES:
+                if retries > MISSION_RETRIES or time.monotonic() - progress_at > (
+                    MISSION_STALL_TIMEOUT
+                ):
                     break
                 resent += 1
                 link.send(last)
@@ -59,10 +67,16 @@ def upload(link: GroundLink, items: list[MissionItem]) -> int:
             seq = int(reply.seq)
             if not 0 <= seq < len(items):
                 continue
+            if seq > asked:
+                asked, progress_at = seq, time.monotonic()
+            elif time.monotonic() - progress_at > MISSION_STALL_TIMEOUT:
+                break
             last = items[seq].to_message(VEHICLE_SYSTEM, VEHICLE_COMPONENT)
             link.send(last)
             sent_last = sent_last or seq == len(items) - 1
             timeout, retries = MISSION_ITEM_TIMEOUT, 0
+        fruitless = 0 if asked > best else fruitless + 1
+        best = max(best, asked)
     raise LinkError("mission upload failed: the vehicle stopped answering")
 
 

@@ -2,9 +2,12 @@
 
 - Upload: MISSION_COUNT -> MISSION_REQUEST_INT per item -> MISSION_ACK. Out-of-order items
   are dropped and the expected one re-requested; an item not sent within
-  :data:`ITEM_TIMEOUT` is re-requested, :data:`MAX_RETRIES` times before the upload is
-  cancelled. The old mission stays until an upload completes; a repeated last item of a
-  finished upload is acknowledged again (our final ACK was lost).
+  :data:`ITEM_TIMEOUT` is re-requested. The budget is one of time and progress: the upload
+  is cancelled after :data:`MAX_RETRIES` re-requests in a row with nothing heard from the
+  uploader (it is gone), or after :data:`UPLOAD_STALL_TIMEOUT` without a new item (it is
+  there but gets nowhere); an uploader still sending on a lossy link keeps its upload. The
+  old mission stays until an upload completes; a repeated last item of a finished upload is
+  acknowledged again (our final ACK was lost).
 - Download: MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST(_INT) -> MISSION_ITEM_INT.
 - MISSION_CLEAR_ALL, MISSION_SET_CURRENT, MISSION_CURRENT (1 Hz and on change),
   MISSION_ITEM_REACHED.
@@ -25,7 +28,8 @@ from suav_sitl.sitl.peers import Peers
 from suav_sitl.sitl.vehicle import StepEvents, Vehicle
 
 ITEM_TIMEOUT = 0.25  # [s] mission-item timeout of the mission protocol
-MAX_RETRIES = 5  # re-requests of one item before the upload is cancelled
+MAX_RETRIES = 5  # re-requests in a row, nothing heard from the uploader, before cancelling
+UPLOAD_STALL_TIMEOUT = 10.0  # [s] without a new item before the upload is cancelled
 REACK_WINDOW = 3.0  # [s] re-acknowledge a repeated last item of a finished upload
 MAX_MISSION_ITEMS = 5000
 
@@ -39,7 +43,8 @@ class _Upload:
     count: int
     items: list = field(default_factory=list)
     deadline: float = 0.0
-    retries: int = 0
+    retries: int = 0  # re-requests since the uploader was last heard
+    progress_at: float = 0.0  # time.monotonic() of the last new item (or of the start)
 
 
 class MissionProtocol:
@@ -150,8 +155,9 @@ class MissionProtocol:
             self.upload = None
             self._ack(mavlink.MAV_MISSION_NO_SPACE, message, address)
             return
-        self.upload = _Upload(address, source, count)
-        self._request_item(self.upload, time.monotonic())
+        now = time.monotonic()
+        self.upload = _Upload(address, source, count, progress_at=now)
+        self._request_item(self.upload, now)
 
     def on_item(self, message, address: Address) -> None:
         mission_type = int(getattr(message, "mission_type", 0) or 0)
@@ -170,6 +176,7 @@ class MissionProtocol:
                 self._ack(mavlink.MAV_MISSION_ACCEPTED, message, address)
             return
         now = time.monotonic()
+        upload.retries = 0  # the uploader is there
         if int(message.seq) != len(upload.items):
             self._request_item(upload, now)  # out of order: drop it, ask again
             return
@@ -184,7 +191,7 @@ class MissionProtocol:
             )
             return
         upload.items.append(item)
-        upload.retries = 0
+        upload.progress_at = now
         if len(upload.items) < upload.count:
             self._request_item(upload, now)
             return
@@ -194,12 +201,13 @@ class MissionProtocol:
         self._ack(mavlink.MAV_MISSION_ACCEPTED, message, address)
 
     def check_timeout(self, now: float) -> None:
-        """Re-request the expected item of an upload that timed out, or cancel the upload."""
+        """Re-request the expected item of an upload that timed out, or cancel the upload
+        (see the module docstring for when)."""
         upload = self.upload
         if upload is None or now < upload.deadline:
             return
         upload.retries += 1
-        if upload.retries > MAX_RETRIES:
+        if upload.retries > MAX_RETRIES or now - upload.progress_at > UPLOAD_STALL_TIMEOUT:
             self.upload = None
             self.peers.send(
                 mavlink.MAVLink_mission_ack_message(

@@ -7,6 +7,7 @@ import random
 import select
 import socket
 import threading
+from collections.abc import Callable
 from contextlib import contextmanager, suppress
 
 import numpy as np
@@ -69,12 +70,21 @@ class LossyProxy:
     """A UDP relay on 127.0.0.1 that drops a share of the datagrams in each direction.
 
     Clients talk to ``proxy.port``; the proxy relays to ``target_port`` and back to the last
-    client heard. ``drop`` is the probability of dropping each datagram (seeded RNG).
+    client heard. ``drop`` is the probability of dropping each datagram (seeded RNG);
+    ``also_drop(data, upstream)``, when given, drops the datagrams it is true of as well
+    (``upstream``: from the client to the target).
     """
 
-    def __init__(self, target_port: int, drop: float, seed: int = 0):
+    def __init__(
+        self,
+        target_port: int,
+        drop: float,
+        seed: int = 0,
+        also_drop: Callable[[bytes, bool], bool] | None = None,
+    ):
         self.target = (HOST, target_port)
         self.drop = drop
+        self.also_drop = also_drop
         self.rng = random.Random(seed)
         self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.front.bind((HOST, 0))
@@ -112,7 +122,10 @@ class LossyProxy:
                     destination, out = self.client, self.front
                 if destination is None:
                     continue
-                if self.rng.random() < self.drop:
+                lost = self.rng.random() < self.drop
+                if lost or (
+                    self.also_drop is not None and self.also_drop(data, sock is self.front)
+                ):
                     self.dropped += 1
                     continue
                 self.relayed += 1
