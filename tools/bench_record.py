@@ -36,6 +36,7 @@ from suav_sitl.record.replay_checks import run_checks
 from suav_sitl.record.sample_flight import EXAMPLE_PLAN, example_plan
 from suav_sitl.record.writer import FlightRecorder
 from suav_sitl.scenario import default_scenario
+from suav_sitl.sitl.testing import process_cpu_seconds
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,8 +54,12 @@ class NoOpObserver:
         pass
 
 
-def fly_lockstep(plan: Plan, folder: Path, variant: str, log: Path | None = None) -> float:
-    """Fly ``plan`` in lockstep on a fresh SITL child; the flight's wall time [s].
+def fly_lockstep(
+    plan: Plan, folder: Path, variant: str, log: Path | None = None
+) -> tuple[float, float]:
+    """Fly ``plan`` in lockstep on a fresh SITL child; the flight's wall time [s] and the CPU
+    time [s] both processes spent in it (the ground link's from arming, the child's over
+    the whole flight call).
 
     ``variant``: ``"bare"`` (no observer), ``"noop"`` (an observer that does nothing),
     ``"log"`` (the recorder, attached as ``plan-and-fly --log`` attaches it) or
@@ -68,7 +73,7 @@ def fly_lockstep(plan: Plan, folder: Path, variant: str, log: Path | None = None
     scenario_file.write_text(plan.scenario_text, encoding="utf-8")
     recorder, observer = None, None
     if variant == "log":
-        recorder, observer = fly._recorder(argparse.Namespace(log=str(log)), plan)
+        recorder, observer = fly._recorder(argparse.Namespace(log=str(log)), plan, plan.scenario)
     elif variant == "background":
         from suav_sitl.record import DOWNLINK, UPLINK, open_recorder
 
@@ -84,14 +89,16 @@ def fly_lockstep(plan: Plan, folder: Path, variant: str, log: Path | None = None
     try:
         ground = GroundLink(port, observers=[observer] if observer else None)
         fly._connect(ground, child)
+        before = process_cpu_seconds() + process_cpu_seconds(child.pid)
         result = ground.fly(plan, None, upload=False)
+        cpu = process_cpu_seconds() + process_cpu_seconds(child.pid) - before
     finally:
         if ground is not None:
             ground.close()
         fly.stop_child(child)
         if recorder is not None:
             recorder.close()
-    return result.wall_time
+    return result.wall_time, cpu
 
 
 def whole_command(folder: Path, log: bool) -> float:
@@ -167,7 +174,7 @@ def meander_plan(hours: float = 1.0) -> Plan:
 def hour_flight(folder: Path) -> dict:
     """Fly the one-hour meander in lockstep on the SITL with the recorder attached."""
     path = folder / "hour.mcap"
-    wall = fly_lockstep(meander_plan(), folder, "log", path)
+    wall, _cpu = fly_lockstep(meander_plan(), folder, "log", path)
     start = time.perf_counter()
     log = read_log(path)
     read_s = time.perf_counter() - start
@@ -205,9 +212,12 @@ def main(argv: list[str] | None = None) -> int:
         steps = len(plan.samples["t"])
         fly_lockstep(plan, folder, "bare")  # warm the caches (numba, bytecode)
         times: dict[str, list[float]] = {"bare": [], "noop": [], "log": [], "background": []}
+        cpus: dict[str, list[float]] = {variant: [] for variant in times}
         for _ in range(args.runs):
             for variant in times:
-                times[variant].append(fly_lockstep(plan, folder, variant, folder / "e2e.mcap"))
+                wall, cpu = fly_lockstep(plan, folder, variant, folder / "e2e.mcap")
+                times[variant].append(wall)
+                cpus[variant].append(cpu)
         e2e_size = (folder / "e2e.mcap").stat().st_size
         calls = recorder_calls(folder / "e2e.mcap", folder)
         command_times: dict[bool, list[float]] = {False: [], True: []}
@@ -252,15 +262,30 @@ def main(argv: list[str] | None = None) -> int:
             f"| {label} | {best[variant]:.3f} | {(best[variant] / best['bare'] - 1) * 100:+.1f} %"
             f" | {median[variant]:.3f} | {(median[variant] / bare_s - 1) * 100:+.1f} % |"
         )
+    cpu = {variant: statistics.median(values) for variant, values in cpus.items()}
+    lines += [
+        "",
+        "The CPU time both processes (ground link and SITL child) spent in the flight, which "
+        "the machine's load does not inflate as it does wall time (median; the background "
+        "recorder's writer process is not counted):",
+        "",
+        "| ground link with | CPU per step [ms] | vs no observer |",
+        "|---|---:|---:|",
+        *(
+            f"| {label} | {cpu[v] / steps * 1e3:.3f} | {(cpu[v] / cpu['bare'] - 1) * 100:+.1f} % |"
+            for v, label in labels.items()
+        ),
+    ]
     lines += [
         "",
         f"Budget: recording may add at most 10 % to a lockstep flight. Here the recorder adds "
-        f"{(median['log'] / bare_s - 1) * 100:+.1f} % (median), of which "
-        f"{(median['noop'] / bare_s - 1) * 100:+.1f} % is the ground link's hooks with an "
+        f"{(median['log'] / bare_s - 1) * 100:+.1f} % of wall time (median), "
+        f"{(cpu['log'] / cpu['bare'] - 1) * 100:+.1f} % of CPU time, of which "
+        f"{(cpu['noop'] / cpu['bare'] - 1) * 100:+.1f} % is the ground link's hooks with an "
         "observer that does nothing; "
         + (
             "within budget."
-            if median["log"] / bare_s - 1 <= 0.10
+            if cpu["log"] / cpu["bare"] - 1 <= 0.10
             else "over budget. The flight sends about "
             f"{calls['frames_per_step']:.0f} MAVLink frames per step, and each one costs the "
             "hooks and the recorder a few microseconds of Python."

@@ -7,7 +7,7 @@ Measures, on the default scenario (dT = 0.1 s) and a 60 s weaving plan:
 - lockstep flights over UDP: the SITL in a thread of this process, and the SITL as a child
   process (as ``plan-and-fly`` runs it), in steps per second;
 - realtime at N x: the steps the vehicle flew per second of wall time, and the telemetry rate;
-- the mission upload of the plan, direct and through a relay that drops 20 % of datagrams;
+- the mission upload of the plan, direct and through a relay that drops 30 % of datagrams;
 - the wall time of ``suav-sitl plan-and-fly --plan`` and of ``suav-sitl plan-and-fly``
   (which plans first), from the shell.
 
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -30,13 +31,20 @@ import numpy as np
 
 from suav_sitl.scenario import default_scenario
 from suav_sitl.sitl.ground import GroundLink
-from suav_sitl.sitl.link import UdpLink, free_udp_port
+from suav_sitl.sitl.link import LinkError, UdpLink, free_udp_port
 from suav_sitl.sitl.mav import MODE_GUIDED
 from suav_sitl.sitl.mission import mission_from_plan
-from suav_sitl.sitl.testing import LossyProxy, plan_from_banks, running_sitl, weaving_banks
+from suav_sitl.sitl.testing import (
+    LossyProxy,
+    plan_from_banks,
+    process_cpu_seconds,
+    running_sitl,
+    weaving_banks,
+)
 from suav_sitl.sitl.vehicle import Vehicle
 
 RESULTS = Path(__file__).parent / "results" / "bench_sitl.md"
+LOCKSTEP_RUNS = 5  # lockstep flights on a fresh child each: best and median
 
 
 def vehicle_steps(scenario, n: int = 3000) -> float:
@@ -73,7 +81,9 @@ def lockstep_in_thread(scenario, plan) -> tuple[float, float]:
     return len(plan.t) / result.wall_time, result.max_deviation
 
 
-def lockstep_child(plan, folder: Path) -> tuple[float, float]:
+def lockstep_child(plan, folder: Path) -> tuple[float, float, float, float]:
+    """(steps per wall second, deviation [m], CPU [ms] per step of both processes, frames
+    per step the ground link received) of a lockstep flight on a fresh SITL child."""
     scenario_file = folder / "scenario.toml"
     scenario_file.write_text(plan.scenario_text)
     port = free_udp_port()
@@ -82,11 +92,16 @@ def lockstep_child(plan, folder: Path) -> tuple[float, float]:
     try:
         with GroundLink(port) as ground:
             ground.connect(30.0)
+            cpu = process_cpu_seconds() + process_cpu_seconds(child.pid)
+            frames = ground.link.counters.messages_in
             result = ground.fly(plan, speed=None)
+            cpu = process_cpu_seconds() + process_cpu_seconds(child.pid) - cpu
+            frames = ground.link.counters.messages_in - frames
     finally:
         child.terminate()
         child.wait(5)
-    return len(plan.t) / result.wall_time, result.max_deviation
+    n = len(plan.t)
+    return n / result.wall_time, result.max_deviation, cpu / n * 1e3, frames / n
 
 
 def realtime(scenario, plan, speed: float) -> tuple[float, float, float]:
@@ -118,10 +133,13 @@ def uploads(scenario, plan) -> tuple[int, float, float, int]:
             start = time.perf_counter()
             ground.upload_mission(items)
             direct = time.perf_counter() - start
-        with LossyProxy(sitl.port, drop=0.2, seed=3) as proxy, GroundLink(proxy.port) as ground:
+        with LossyProxy(sitl.port, drop=0.3, seed=3) as proxy, GroundLink(proxy.port) as ground:
             ground.connect(5.0)
             start = time.perf_counter()
-            resent = ground.upload_mission(items)
+            try:
+                resent = ground.upload_mission(items)
+            except LinkError:
+                resent = -1  # failed
             lossy = time.perf_counter() - start
     return len(items), direct, lossy, resent
 
@@ -151,11 +169,22 @@ def main() -> None:
     )
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
-        rate, deviation = lockstep_child(plan, folder)
+        runs = [lockstep_child(plan, folder) for _ in range(LOCKSTEP_RUNS)]
+        rates = [run[0] for run in runs]
         rows.append(
             (
-                f"lockstep flight, SITL as a child process ({len(plan.t)} steps)",
-                f"{rate:,.0f} steps/s; deviation {deviation:.1e} m",
+                f"lockstep flight, SITL as a child process ({len(plan.t)} steps), "
+                f"{LOCKSTEP_RUNS} runs",
+                f"best {max(rates):,.0f} steps/s, median {statistics.median(rates):,.0f} "
+                f"steps/s; deviation {runs[0][1]:.1e} m",
+            )
+        )
+        rows.append(
+            (
+                "lockstep flight: CPU time per step, ground link and SITL child together "
+                "(median); MAVLink frames the ground link received per step",
+                f"{statistics.median(run[2] for run in runs):.3f} ms; "
+                f"{statistics.median(run[3] for run in runs):.1f} frames",
             )
         )
         for speed in (1.0, 10.0, 50.0, 100.0):
@@ -174,8 +203,10 @@ def main() -> None:
         rows.append((f"mission upload, {n} items", f"{direct * 1e3:.1f} ms"))
         rows.append(
             (
-                f"mission upload, {n} items, 20 % datagrams dropped",
-                f"{lossy:.2f} s ({resent} resent)",
+                f"mission upload, {n} items, 30 % datagrams dropped both ways",
+                f"{lossy:.2f} s ({resent} resent)"
+                if resent >= 0
+                else f"failed after {lossy:.1f} s",
             )
         )
         plan_file = plan.save(folder / "plan.json")
@@ -204,8 +235,11 @@ def main() -> None:
         *(f"| {name} | {value} |" for name, value in rows),
         "",
         "Notes:",
-        "- Lockstep runs one MAVLink round trip per step (a SET_ATTITUDE_TARGET out, the "
-        "step's telemetry set back); pymavlink's pure-Python packing and parsing dominate.",
+        "- Lockstep runs one MAVLink round trip per step: a SET_ATTITUDE_TARGET out, and back "
+        "in one datagram what the ground link asked for at every step (the exact TUNNEL "
+        "records and GLOBAL_POSITION_INT); the rest of the telemetry comes at 10 Hz of wall "
+        "time meanwhile. The CPU time per step does not grow with the machine's load as the "
+        "wall time does.",
         "- In a thread the vehicle and the ground link share one interpreter (and its GIL); "
         "as a child process they run on two cores.",
         "- Realtime telemetry is 10 Hz of wall time whatever the speed-up. Roll commands leave "

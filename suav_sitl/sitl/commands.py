@@ -9,9 +9,9 @@
 - Watch-only ground stations (:meth:`suav_sitl.sitl.peers.Peers.may_command`): what they
   send to change the vehicle is refused (:meth:`Commands.refuse`).
 - Roll commands: SET_ATTITUDE_TARGET (roll from the quaternion, unless the type mask ignores
-  the attitude). In lockstep each new one flies a step and the full telemetry of that step
-  goes out before the next message is read; a repeat only repeats the telemetry (see
-  :mod:`suav_sitl.sitl.clock`).
+  the attitude). In lockstep each new one flies a step and the telemetry of that step (what
+  each peer's rates make due) goes out before the next message is read; a repeat only
+  repeats the telemetry (see :mod:`suav_sitl.sitl.clock`).
 """
 
 from __future__ import annotations

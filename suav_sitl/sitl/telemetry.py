@@ -16,7 +16,10 @@
 - Rates: each ground station (each address) has its own rates, set by SET_MESSAGE_INTERVAL
   or REQUEST_DATA_STREAM (:class:`StreamRates`); by default it gets every telemetry set.
   ArduPilot keeps rates per link; here every address is a link of its own, so a watching
-  ground station that asks for 4 Hz does not slow the one that flies.
+  ground station that asks for 4 Hz does not slow the one that flies. A lockstep ground
+  link asks for its exact records at every step and for the rest at 10 Hz of wall time
+  (:mod:`suav_sitl.sitl.ground_flight`). Only the messages due for some peer are built, and
+  each peer gets its messages of a set together in one datagram.
 """
 
 from __future__ import annotations

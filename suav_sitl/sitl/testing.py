@@ -7,8 +7,10 @@ import random
 import select
 import socket
 import threading
+import time
 from collections.abc import Callable
 from contextlib import contextmanager, suppress
+from pathlib import Path
 
 import numpy as np
 
@@ -131,3 +133,15 @@ class LossyProxy:
                 self.relayed += 1
                 with suppress(OSError):
                     out.sendto(data, destination)
+
+
+def process_cpu_seconds(pid: int | None = None) -> float:
+    """CPU time [s] (user and system) of process ``pid`` so far (None: this process), for
+    benchmarks on a shared machine: unlike wall time, it does not grow with the others' load.
+    Linux only for another process (it reads ``/proc/PID/stat``)."""
+    if pid is None:
+        return time.process_time()
+    import os
+
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
