@@ -7,7 +7,10 @@ import random
 import select
 import socket
 import threading
+import time
+from collections.abc import Callable
 from contextlib import contextmanager, suppress
+from pathlib import Path
 
 import numpy as np
 
@@ -69,12 +72,21 @@ class LossyProxy:
     """A UDP relay on 127.0.0.1 that drops a share of the datagrams in each direction.
 
     Clients talk to ``proxy.port``; the proxy relays to ``target_port`` and back to the last
-    client heard. ``drop`` is the probability of dropping each datagram (seeded RNG).
+    client heard. ``drop`` is the probability of dropping each datagram (seeded RNG);
+    ``also_drop(data, upstream)``, when given, drops the datagrams it is true of as well
+    (``upstream``: from the client to the target).
     """
 
-    def __init__(self, target_port: int, drop: float, seed: int = 0):
+    def __init__(
+        self,
+        target_port: int,
+        drop: float,
+        seed: int = 0,
+        also_drop: Callable[[bytes, bool], bool] | None = None,
+    ):
         self.target = (HOST, target_port)
         self.drop = drop
+        self.also_drop = also_drop
         self.rng = random.Random(seed)
         self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.front.bind((HOST, 0))
@@ -112,9 +124,24 @@ class LossyProxy:
                     destination, out = self.client, self.front
                 if destination is None:
                     continue
-                if self.rng.random() < self.drop:
+                lost = self.rng.random() < self.drop
+                if lost or (
+                    self.also_drop is not None and self.also_drop(data, sock is self.front)
+                ):
                     self.dropped += 1
                     continue
                 self.relayed += 1
                 with suppress(OSError):
                     out.sendto(data, destination)
+
+
+def process_cpu_seconds(pid: int | None = None) -> float:
+    """CPU time [s] (user and system) of process ``pid`` so far (None: this process), for
+    benchmarks on a shared machine: unlike wall time, it does not grow with the others' load.
+    Linux only for another process (it reads ``/proc/PID/stat``)."""
+    if pid is None:
+        return time.process_time()
+    import os
+
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
