@@ -24,6 +24,15 @@ What it does, for the module given:
    ``<module>.md`` (the score and the diff of each survivor). A timeout counts as killed,
    as in cosmic-ray, and is listed apart.
 
+Annotations. Every module starts with ``from __future__ import annotations``, so no
+annotation is ever evaluated: a mutant that lies wholly inside one (``str | Path`` into
+``str & Path``) cannot change behaviour. Such mutants are not run; they are listed as
+``equivalent (annotation)`` and left out of the score. Only annotations count (an
+argument's, a return's, an annotated assignment's), and only in a module with that import:
+``*,`` into ``/,`` in a signature is not inside any annotation, and it does change how the
+function can be called. ``--count`` gives, for each module in scope, how many mutants
+``cosmic-ray init`` makes and how many of them are annotation-equivalent.
+
 Operators. cosmic-ray replaces each binary operator by each of the eleven others and each
 comparison by each of the seven others; most of those (``a + b`` into ``a >> b``, ``x < y``
 into ``x is y``) die at the first test and only cost time. As in mutmut, an arithmetic or
@@ -54,6 +63,7 @@ shadow.py and buildings.py 2.5-3.5 h each. ``tools/results/mutation.md`` has the
 from __future__ import annotations
 
 import argparse
+import ast
 import hashlib
 import json
 import os
@@ -149,6 +159,39 @@ def operator_exclusions() -> list[str]:
     return excluded
 
 
+EQUIVALENT_ANNOTATION = "equivalent (annotation)"
+
+Span = tuple[tuple[int, int], tuple[int, int]]  # (line, column) from, to; columns from 0
+
+
+def annotation_spans(source: str) -> list[Span]:
+    """Where the annotations of ``source`` lie, if none of them is ever evaluated (the module
+    has ``from __future__ import annotations``); no spans otherwise."""
+    tree = ast.parse(source)
+    lazy = any(
+        isinstance(node, ast.ImportFrom)
+        and node.module == "__future__"
+        and any(alias.name == "annotations" for alias in node.names)
+        for node in tree.body
+    )
+    if not lazy:
+        return []
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.arg | ast.AnnAssign):
+            found.append(node.annotation)
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            found.append(node.returns)
+    return [
+        ((a.lineno, a.col_offset), (a.end_lineno, a.end_col_offset)) for a in found if a is not None
+    ]
+
+
+def in_annotation(spans: list[Span], start: tuple[int, int], end: tuple[int, int]) -> bool:
+    """Whether the source text from ``start`` to ``end`` lies wholly inside one of ``spans``."""
+    return any(lo <= tuple(start) and tuple(end) <= hi for lo, hi in spans)
+
+
 def uses_numba(module: Path) -> bool:
     """Whether a module defines compiled kernels (then each mutant gets a fresh numba cache)."""
     return "@numba." in module.read_text()
@@ -219,22 +262,28 @@ def _baseline(work: Path, module: str) -> float:
     return time.monotonic() - start
 
 
-def _mutants(work: Path) -> tuple[list[dict], int]:
-    """The mutants run so far, and how many are still pending."""
+def _mutants(work: Path, module: str) -> tuple[list[dict], int]:
+    """The mutants run so far (and those found equivalent), and how many are still pending."""
+    spans = annotation_spans((work / module).read_text())
     rows, pending = [], 0
     for line in _cosmic(work, "cosmic-ray", "dump", "session.sqlite").splitlines():
         item, result = json.loads(line)
-        if result is None:
+        mutation = item["mutations"][0]
+        skipped = result is not None and result["worker_outcome"] == "skipped"
+        if skipped and result["output"] != EQUIVALENT_ANNOTATION:
+            continue  # an operator left out
+        equivalent = in_annotation(spans, mutation["start_pos"], mutation["end_pos"])
+        if result is None and not equivalent:
             pending += 1
             continue
-        if result["worker_outcome"] == "skipped":
-            continue
-        mutation = item["mutations"][0]
-        outcome = result["test_outcome"]
-        if result["worker_outcome"] != "normal":
+        if equivalent:  # also one run before this check existed
+            outcome, result = EQUIVALENT_ANNOTATION, {}
+        elif result["worker_outcome"] != "normal":
             outcome = result["worker_outcome"]
-        elif outcome == "killed" and result["output"] == "timeout":
+        elif result["test_outcome"] == "killed" and result["output"] == "timeout":
             outcome = "timeout"
+        else:
+            outcome = result["test_outcome"]
         rows.append(
             {
                 "operator": mutation["operator_name"].removeprefix("core/"),
@@ -249,8 +298,11 @@ def _mutants(work: Path) -> tuple[list[dict], int]:
 
 
 def _summary(module: str, rows: list[dict], pending: int, seconds: float, load: str) -> dict:
-    count = {k: sum(r["outcome"] == k for r in rows) for k in ("killed", "survived", "timeout")}
-    count["incompetent"] = len(rows) - sum(count.values())
+    kinds = ("killed", "survived", "timeout")
+    count = {k: sum(r["outcome"] == k for r in rows) for k in kinds}
+    equivalent = sum(r["outcome"] == EQUIVALENT_ANNOTATION for r in rows)
+    count["incompetent"] = len(rows) - sum(count.values()) - equivalent
+    count["equivalent"] = equivalent
     dead = count["killed"] + count["timeout"]
     scored = dead + count["survived"]
     return {
@@ -273,21 +325,27 @@ def _write_results(summary: dict, rows: list[dict]) -> Path:
         if row["outcome"] == "survived":
             head = f"## line {row['line']}: {row['operator']} in {row['definition']}"
             lines += [head, "", "```diff", row["diff"].strip(), "```", ""]
+    equivalent = sorted({r["line"] for r in rows if r["outcome"] == EQUIVALENT_ANNOTATION})
+    if equivalent:
+        where = ", ".join(map(str, equivalent))
+        lines += [f"Not run, {EQUIVALENT_ANNOTATION}: {summary['equivalent']} (lines {where}).", ""]
     path = RESULTS / f"{stem}.md"
     path.write_text("\n".join(lines))
     return path
 
 
-def _execute(work: Path, config: Path, deadline: float | None, recheck: bool) -> None:
+def _execute(work: Path, config: Path, module: str, deadline: float | None, recheck: bool) -> None:
     """cosmic-ray's local distributor, one mutant at a time, stopping between two mutants
     once ``deadline`` (time.monotonic) has passed; the rest stay pending in the session.
+    A mutant inside an annotation of ``module`` is marked skipped, as equivalent, unrun.
     With ``recheck``, the survivors run again first, against the tests as they are now."""
     from cosmic_ray.config import load_config
     from cosmic_ray.mutating import mutate_and_test
     from cosmic_ray.work_db import WorkDB, use_db
-    from cosmic_ray.work_item import TestOutcome
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome, WorkResult
 
     settings = load_config(str(config))
+    spans = annotation_spans((work / module).read_text())
     here = os.getcwd()
     os.chdir(work)  # the mutation specs and the test command are relative to the copy
     try:
@@ -298,6 +356,11 @@ def _execute(work: Path, config: Path, deadline: float | None, recheck: bool) ->
                 if recheck and result.test_outcome == TestOutcome.SURVIVED
             ]
             for item in survivors + list(db.pending_work_items):  # random order: a sample
+                mutation = item.mutations[0]
+                if in_annotation(spans, mutation.start_pos, mutation.end_pos):
+                    skip = WorkResult(WorkerOutcome.SKIPPED, output=EQUIVALENT_ANNOTATION)
+                    db.set_result(item.job_id, skip)
+                    continue
                 if deadline is not None and time.monotonic() > deadline:
                     break
                 result = mutate_and_test(item.mutations, settings.test_command, settings.timeout)
@@ -339,13 +402,27 @@ def mutate(
         _cosmic(work, "cosmic-ray", "init", config.name, "session.sqlite")
         _cosmic(work, "cr-filter-operators", "session.sqlite", config.name)
         (work / "seconds").write_text("0")
-    _execute(work, config, deadline, recheck and not new)
+    _execute(work, config, module, deadline, recheck and not new)
     seconds = float((work / "seconds").read_text()) + time.monotonic() - start
     (work / "seconds").write_text(str(seconds))
-    rows, pending = _mutants(work)
+    rows, pending = _mutants(work, module)
     summary = _summary(module, rows, pending, seconds, load)
     print(json.dumps(summary), "->", _write_results(summary, rows))
     return summary
+
+
+def count_mutants(module: str) -> tuple[int, int]:
+    """How many mutants cosmic-ray makes of ``module`` with the operators kept, and how many
+    of them lie in annotations (``cosmic-ray init`` only parses; no test runs)."""
+    with tempfile.TemporaryDirectory(prefix="suav-count-") as tmp:
+        work = Path(tmp)
+        (work / module).parent.mkdir(parents=True)
+        shutil.copy2(ROOT / module, work / module)
+        config = _write_config(work, module, TIMEOUT_FLOOR)
+        _cosmic(work, "cosmic-ray", "init", config.name, "session.sqlite")
+        _cosmic(work, "cr-filter-operators", "session.sqlite", config.name)
+        rows, pending = _mutants(work, module)
+    return len(rows) + pending, len(rows)  # nothing has run: every row is an equivalent
 
 
 def main() -> None:
@@ -353,12 +430,17 @@ def main() -> None:
     parser.add_argument("module", nargs="?", help="e.g. suav_sitl/cost.py")
     parser.add_argument("--list", action="store_true", help="the modules in scope and tests")
     parser.add_argument("--minutes", type=float, help="stop after this long; run again to go on")
+    parser.add_argument("--count", action="store_true", help="mutants and equivalents per module")
     parser.add_argument("--fresh", action="store_true", help="start the module's session anew")
     parser.add_argument("--recheck", action="store_true", help="run the survivors again first")
     parser.add_argument("--run-tests", metavar="MODULE", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.run_tests:
         sys.exit(run_tests(args.run_tests))
+    if args.count:
+        for module in [args.module] if args.module else MODULE_TESTS:
+            print(module, *count_mutants(module))
+        return
     if args.list or not args.module:
         for module in MODULE_TESTS:
             print(module, " ".join(test_args(module)))
