@@ -81,7 +81,12 @@ TIMEOUT_FACTOR = 3.0
 TIMEOUT_FLOOR = 60.0  # [s] well above a slow run of any module's tests on a loaded machine
 PYTEST = ["-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header", "-W", "ignore"]
 
-_OPT = ["tests/test_optim.py", "tests/test_optim_benchmarks.py", "tests/test_optim_symmetry.py"]
+_OPT = [
+    "tests/test_optim.py",
+    "tests/test_optim_benchmarks.py",
+    "tests/test_optim_symmetry.py",
+    "tests/test_optim_options.py",
+]
 _SWEEP = [
     "tests/test_sweep_spec.py",
     "tests/test_sweep_resume.py",
