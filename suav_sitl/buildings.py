@@ -195,9 +195,15 @@ def gamma_of(u, v, w, a, b, c, d, e, f) -> float:
 def level_gamma(u, v, a, b, d, e, vertical) -> float:
     """Gamma of eq. 1 from the horizontal offsets (u, v) [m] in a building's axes and the
     vertical term ((z - z0) / c)^(2f), which level flight computes once per height."""
+    return gamma_sum(even_power(u / a, d), even_power(v / b, e), vertical)
+
+
+@numba.njit(cache=True, inline="always")
+def gamma_sum(power_u, power_v, vertical) -> float:
+    """Gamma of eq. 1 from its three terms (u/a)^(2d), (v/b)^(2e) and ((z - z0)/c)^(2f)."""
     total = 0.0
-    total += even_power(u / a, d)
-    total += even_power(v / b, e)
+    total += power_u
+    total += power_v
     total += vertical
     return total
 
@@ -209,9 +215,31 @@ def gradient_of(u, v, w, a, b, c, d, e, f, cos_yaw, sin_yaw):
     n_u = 2.0 * d / a * odd_power(u / a, d)
     n_v = 2.0 * e / b * odd_power(v / b, e)
     n_w = 2.0 * f / c * odd_power(w / c, f)
+    return turned_gradient(n_u, n_v, n_w, cos_yaw, sin_yaw)
+
+
+@numba.njit(cache=True, inline="always")
+def turned_gradient(n_u, n_v, n_w, cos_yaw, sin_yaw):
+    """The gradient (n_u, n_v, n_w) in a building's axes turned back to north, east, up."""
     # Back from the building's axes to north and east: the turn by -yaw.
     d_north, d_east = turned_offsets(n_u, n_v, cos_yaw, -sin_yaw)
     return d_north, d_east, n_w
+
+
+@numba.njit(cache=True, inline="always")
+def gradient_terms(a, b, c, d, e, f, w):
+    """What :func:`gradient_of` takes from a building alone at the height offset w [m]: the
+    factors 2d/a and 2e/b [m^-1] and the vertical component 2f/c ((w/c)^(2f-1)) [m^-1]."""
+    return 2.0 * d / a, 2.0 * e / b, 2.0 * f / c * odd_power(w / c, f)
+
+
+@numba.njit(cache=True, inline="always")
+def gradient_of_parts(u_a, v_b, power_u, power_v, scale_u, scale_v, n_w, cos_yaw, sin_yaw):
+    """:func:`gradient_of` from the pieces its Gamma was made of (u/a, v/b, (u/a)^(2d) and
+    (v/b)^(2e)) and :func:`gradient_terms`: the same numbers, u^(2d-1) taken as u^(2d) / u."""
+    n_u = scale_u * (0.0 if u_a == 0.0 else power_u / u_a)
+    n_v = scale_v * (0.0 if v_b == 0.0 else power_v / v_b)
+    return turned_gradient(n_u, n_v, n_w, cos_yaw, sin_yaw)
 
 
 # Compiled helpers take scalars: numba calls them cheaply, while a call that passes arrays
@@ -238,6 +266,34 @@ def level_gammas_into(x: float, y: float, vertical: np.ndarray, g: Geometry, out
         out[k] = level_gamma(
             u, v, axes[k, 0], axes[k, 1], exponents[k, 0], exponents[k, 1], vertical[k]
         )
+        lowest = min(lowest, out[k])
+    return lowest
+
+
+@numba.njit(cache=True, inline="always")
+def gamma_parts(u, v, a, b, d, e):
+    """The horizontal pieces of Gamma (eq. 1) from the offsets (u, v) [m] in a building's
+    axes: u/a, v/b, (u/a)^(2d) and (v/b)^(2e), as :func:`level_gamma` computes them."""
+    u_a, v_b = u / a, v / b
+    return u_a, v_b, even_power(u_a, d), even_power(v_b, e)
+
+
+@numba.njit(cache=True, inline="always")
+def level_gammas_parts_into(x, y, vertical, g: Geometry, out, parts) -> float:
+    """:func:`level_gammas_into`, with each building's :func:`gamma_parts` in the columns of
+    ``parts`` (4, K), for :func:`gradient_of_parts`."""
+    center, axes, exponents = g.center, g.axes, g.exponents
+    lowest = math.inf
+    for k in range(center.shape[0]):
+        u, v = turned_offsets(x - center[k, 0], y - center[k, 1], g.cos_yaw[k], g.sin_yaw[k])
+        u_a, v_b, power_u, power_v = gamma_parts(
+            u, v, axes[k, 0], axes[k, 1], exponents[k, 0], exponents[k, 1]
+        )
+        parts[0, k] = u_a
+        parts[1, k] = v_b
+        parts[2, k] = power_u
+        parts[3, k] = power_v
+        out[k] = gamma_sum(power_u, power_v, vertical[k])
         lowest = min(lowest, out[k])
     return lowest
 

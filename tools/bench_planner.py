@@ -2,7 +2,9 @@
 
 Reports the wall time of the plan, the rollout evaluations per second, and the speed-up of the
 batched numba rollout over the plain one-candidate reference rollout, measured in the same
-run. Writes tools/results/bench_planner.md.
+run; and, apart from these warm numbers, what the first call costs in a fresh process: with
+an empty numba cache (cold: compilation) and again in a second process that finds the cache
+the first one wrote. Writes tools/results/bench_planner.md.
 
     python tools/bench_planner.py [--no-write]
 """
@@ -12,7 +14,9 @@ from __future__ import annotations
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -27,8 +31,58 @@ RESULTS = Path(__file__).parent / "results" / "bench_planner.md"
 REPEATS = 20  # timed batched rollouts of one population
 PLAN_REPEATS = 3  # timed plans per method
 
+#: Run in a fresh process: the import, then the first batched and reference rollouts (the
+#: compiled code a plan calls), each timed; prints the three times [s].
+FIRST_CALLS = """
+import time
+start = time.perf_counter()
+import numpy as np
+from suav_sitl import rifds
+from suav_sitl.planner import decision_bounds
+from suav_sitl.scenario import default_scenario
+imported = time.perf_counter()
+scenario = default_scenario()
+bounds = np.array(decision_bounds(scenario))
+constants = rifds.rollout_constants(scenario)
+rifds.batched_rollout(constants, bounds[:, :1].T)
+batched = time.perf_counter()
+rifds.reference_rollout(scenario, bounds[:, 0], constants.timeline)
+reference = time.perf_counter()
+print(imported - start, batched - imported, reference - batched)
+"""
+
+
+def first_calls(cache_dir: str) -> tuple[float, float, float]:
+    """(import, first batched rollout, first reference rollout) [s] in a fresh process whose
+    numba cache is ``cache_dir``."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
+    out = subprocess.run(
+        [sys.executable, "-c", FIRST_CALLS], env=env, check=True, capture_output=True, text=True
+    )
+    imported, batched, reference = (float(v) for v in out.stdout.split())
+    return imported, batched, reference
+
+
+def compile_rows() -> list[str]:
+    """Table rows: the first calls of a process with an empty cache and of a second process
+    that loads what the first one cached."""
+    with tempfile.TemporaryDirectory() as cache_dir:
+        cold = first_calls(cache_dir)
+        cached = first_calls(cache_dir)
+    rows = []
+    for label, (imported, batched, reference) in (
+        ("first process, empty cache (compiles)", cold),
+        ("second process, cache from the first", cached),
+    ):
+        rows.append(
+            f"| {label}: import, first batched rollout, first reference rollout | "
+            f"{imported:.2f} s, {batched:.2f} s, {reference:.2f} s |"
+        )
+    return rows
+
 
 def main() -> None:
+    compiled = compile_rows()
     scenario = default_scenario()
     bounds = np.array(decision_bounds(scenario))
     population = bounds[:, 0] + np.random.default_rng(0).random((100, len(bounds))) * np.ptp(
@@ -67,7 +121,9 @@ def main() -> None:
         f"({len(scenario.buildings)} buildings, dT = {scenario.flight.dt} s); "
         f"{os.cpu_count()} cores, numba {numba.__version__} with "
         f"{numba.config.NUMBA_NUM_THREADS} threads, Python {platform.python_version()}; "
-        f"load average {os.getloadavg()[0]:.2f} when it finished (other work slows it).",
+        f"load average {os.getloadavg()[0]:.2f} when it finished (other work slows it). "
+        "The rollouts and plans are warm (compiled code loaded); the last two rows are the "
+        "first calls of a fresh process.",
         "",
         "| measure | value |",
         "|---|---|",
@@ -77,6 +133,7 @@ def main() -> None:
         f"{reference:.1f} s |",
         f"| speed-up of the batched rollout | {reference / batched:.0f}x |",
         f"| evaluations per second (batched) | {len(population) / batched:.0f} |",
+        *compiled,
     ]
     for method, (best, median, result) in plans.items():
         lines.append(

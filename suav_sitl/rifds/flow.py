@@ -16,9 +16,12 @@ from suav_sitl.buildings import (
     BuildingArrays,
     Geometry,
     as_arrays,
+    gamma_parts,
+    gamma_sum,
     gradient_of,
-    level_gamma,
-    level_gammas_into,
+    gradient_of_parts,
+    gradient_terms,
+    level_gammas_parts_into,
     turned_offsets,
     vertical_terms_into,
 )
@@ -43,11 +46,17 @@ def tangent_at(nx, ny, nz, theta):
     The frame's x' axis is t_k1 = (n_y, -n_x, 0), its y' axis t_k2 = (n_x n_z, n_y n_z,
     -n_x^2 - n_y^2), each divided by its length so that theta is a true angle [rad].
     """
+    return tangent_of(nx, ny, nz, math.cos(theta), math.sin(theta))
+
+
+@numba.njit(cache=True, inline="always")
+def tangent_of(nx, ny, nz, cos_theta, sin_theta):
+    """:func:`tangent_at` from cos(theta) and sin(theta), which stay the same along a path."""
     t1_norm = math.sqrt(ny * ny + nx * nx)
     t1x, t1y = ny / t1_norm, -nx / t1_norm
     t2x, t2y, t2z = nx * nz, ny * nz, -(nx * nx) - ny * ny
     t2_norm = math.sqrt(t2x * t2x + t2y * t2y + t2z * t2z)
-    c, s = math.cos(theta), math.sin(theta)
+    c, s = cos_theta, sin_theta
     return c * t1x + s * t2x / t2_norm, c * t1y + s * t2y / t2_norm, s * t2z / t2_norm
 
 
@@ -73,6 +82,7 @@ class Workspace(NamedTuple):
     lowest: np.ndarray  # (1,) the smallest Gamma over every building
     mark: np.ndarray  # (K,) int: the visit a building was last seen in
     visit: np.ndarray  # (1,) int: the current visit
+    parts: np.ndarray  # (4, K): u/a, v/b, (u/a)^(2d), (v/b)^(2e) of the candidates' Gamma
 
 
 @numba.njit(cache=True)
@@ -90,6 +100,7 @@ def workspace(K: int) -> Workspace:
         np.full(1, np.inf),
         np.zeros(size, np.int64),
         np.zeros(1, np.int64),
+        np.empty((4, size)),
     )
 
 
@@ -99,18 +110,21 @@ def gammas_near(x, y, vertical, g: Geometry, influence_ratio, ws: Workspace) -> 
     terms of eq. 1 are ``vertical``; into ``ws`` (see :class:`Workspace` and
     :func:`_gammas_near`)."""
     count, lowest = _gammas_near(
-        x, y, vertical, g, influence_ratio, ws.gammas, ws.candidates, ws.mark, ws.visit
+        x, y, vertical, g, influence_ratio, ws.gammas, ws.candidates, ws.mark, ws.visit, ws.parts
     )
     ws.count[0] = count
     ws.lowest[0] = lowest
 
 
 @numba.njit(cache=True)
-def _gammas_near(x, y, vertical, g: Geometry, influence_ratio, gammas, candidates, mark, visit):
+def _gammas_near(
+    x, y, vertical, g: Geometry, influence_ratio, gammas, candidates, mark, visit, parts
+):
     """Gamma at (x, y) of the buildings that can matter there, on a level whose vertical
-    terms of eq. 1 are ``vertical``: into ``gammas`` for the buildings listed in
-    ``candidates``; returns (their count, the smallest Gamma of all buildings). ``mark`` and
-    ``visit`` keep count of the buildings already seen in this call.
+    terms of eq. 1 are ``vertical``: into ``gammas`` (and their pieces into ``parts``, see
+    :func:`level_gamma_parts`) for the buildings listed in ``candidates``; returns (their
+    count, the smallest Gamma of all buildings). ``mark`` and ``visit`` keep count of the
+    buildings already seen in this call.
 
     With ``influence_ratio`` = inf, without a ground grid, off the grid, or with fewer than
     :data:`LOCAL_PASS_MIN_BUILDINGS` buildings: every building.
@@ -127,7 +141,7 @@ def _gammas_near(x, y, vertical, g: Geometry, influence_ratio, gammas, candidate
     j0 = int(math.floor((y - g.grid_y) / cell)) if g.grid_nx > 0 else -1
     on_grid = 0 <= i0 < g.grid_nx and 0 <= j0 < g.grid_ny
     if influence_ratio == math.inf or not on_grid or K < LOCAL_PASS_MIN_BUILDINGS:
-        lowest = level_gammas_into(x, y, vertical, g, gammas)
+        lowest = level_gammas_parts_into(x, y, vertical, g, gammas, parts)
         for k in range(K):
             candidates[k] = k
         return K, lowest
@@ -150,15 +164,14 @@ def _gammas_near(x, y, vertical, g: Geometry, influence_ratio, gammas, candidate
                     u, v = turned_offsets(
                         x - g.center[k, 0], y - g.center[k, 1], g.cos_yaw[k], g.sin_yaw[k]
                     )
-                    value = level_gamma(
-                        u,
-                        v,
-                        g.axes[k, 0],
-                        g.axes[k, 1],
-                        g.exponents[k, 0],
-                        g.exponents[k, 1],
-                        vertical[k],
+                    u_a, v_b, power_u, power_v = gamma_parts(
+                        u, v, g.axes[k, 0], g.axes[k, 1], g.exponents[k, 0], g.exponents[k, 1]
                     )
+                    parts[0, k] = u_a
+                    parts[1, k] = v_b
+                    parts[2, k] = power_u
+                    parts[3, k] = power_v
+                    value = gamma_sum(power_u, power_v, vertical[k])
                     gammas[k] = value
                     candidates[count] = k
                     count += 1
@@ -202,15 +215,19 @@ def select_influential(gammas, candidates, count, lowest, influence_ratio, activ
 def weights_into(shifted, n, weights):
     """Weights omega of eq. 20 from Gamma - 1 of n buildings (``shifted[:n]``), normalised
     to sum 1, written to ``weights[:n]``."""
+    # omega_k = prod_{i != k} s_i / (s_i + s_k), the factors taken in the order of i; the
+    # loop over k runs innermost so that it vectorises (a factor 1 stands for i = k, and
+    # multiplying by 1 is exact: the same numbers as the product over i != k).
+    for k in range(n):
+        weights[k] = 1.0
+    for i in range(n):
+        s_i = shifted[i]
+        for k in range(n):
+            ratio = s_i / (s_i + shifted[k])
+            weights[k] *= 1.0 if k == i else ratio
     total = 0.0
     for k in range(n):
-        w = 1.0
-        if n > 1:
-            for i in range(n):
-                if i != k:
-                    w *= shifted[i] / (shifted[i] + shifted[k])
-        weights[k] = w
-        total += w
+        total += weights[k]
     for k in range(n):
         weights[k] = weights[k] / total
 
@@ -225,6 +242,50 @@ def modulated_flow(x, y, z, ux, uy, uz, params, g: Geometry, influence_ratio, ws
     holds (rho_k, sigma_k, theta_k) per building. ``ws`` must hold the Gamma values at
     (x, y, z) (:func:`gammas_near` with the same ratio). With no buildings the flow is u.
     """
+    return _bent_flow(x, y, z, ux, uy, uz, params, False, g, influence_ratio, ws)
+
+
+#: Columns of :func:`reaction_terms_into`'s terms: rho, sigma, cos theta, sin theta, then the
+#: factors of :func:`~suav_sitl.buildings.gradient_terms`.
+TERMS = 7
+
+
+@numba.njit(cache=True)
+def reaction_terms_into(params, z, g: Geometry, out) -> None:
+    """(rho_k, sigma_k, cos theta_k, sin theta_k) and the gradient factors at height z [m]
+    (:func:`~suav_sitl.buildings.gradient_terms`) of every building, (K, :data:`TERMS`),
+    from a path's ``params`` (3K,): what :func:`prepared_flow` takes, computed once per path.
+    """
+    center, axes, exponents = g.center, g.axes, g.exponents
+    for k in range(out.shape[0]):
+        theta = params[3 * k + 2]
+        out[k, 0] = params[3 * k]
+        out[k, 1] = params[3 * k + 1]
+        out[k, 2] = math.cos(theta)
+        out[k, 3] = math.sin(theta)
+        out[k, 4], out[k, 5], out[k, 6] = gradient_terms(
+            axes[k, 0],
+            axes[k, 1],
+            axes[k, 2],
+            exponents[k, 0],
+            exponents[k, 1],
+            exponents[k, 2],
+            z - center[k, 2],
+        )
+
+
+@numba.njit(cache=True, inline="always")
+def prepared_flow(x, y, z, ux, uy, uz, terms, g: Geometry, influence_ratio, ws: Workspace):
+    """:func:`modulated_flow` with the reaction given as :func:`reaction_terms_into`'s
+    ``terms`` (for the height z) and the normals from the pieces of Gamma in ``ws.parts``:
+    the same numbers, without a cosine, a sine and seven divisions per building and step."""
+    return _bent_flow(x, y, z, ux, uy, uz, terms, True, g, influence_ratio, ws)
+
+
+@numba.njit(cache=True, inline="always")
+def _bent_flow(x, y, z, ux, uy, uz, reaction, prepared, g: Geometry, influence_ratio, ws):
+    """The body of :func:`modulated_flow` (``reaction`` its params, ``prepared`` False) and
+    of :func:`prepared_flow` (``reaction`` its (K, 4) terms, ``prepared`` True)."""
     K = g.center.shape[0]
     if K == 0:
         return ux, uy, uz
@@ -245,22 +306,43 @@ def modulated_flow(x, y, z, ux, uy, uz, params, g: Geometry, influence_ratio, ws
         # buildings.gradient_at(x, y, z, k, g) written out: a compiled call that passes the
         # arrays costs more than the gradient itself (tools/results/bench_planner.md).
         cos_yaw, sin_yaw = g.cos_yaw[k], g.sin_yaw[k]
-        u, v = turned_offsets(x - center[k, 0], y - center[k, 1], cos_yaw, sin_yaw)
-        nx, ny, nz = gradient_of(
-            u,
-            v,
-            z - center[k, 2],
-            axes[k, 0],
-            axes[k, 1],
-            axes[k, 2],
-            exponents[k, 0],
-            exponents[k, 1],
-            exponents[k, 2],
-            cos_yaw,
-            sin_yaw,
+        if prepared:
+            parts = ws.parts
+            nx, ny, nz = gradient_of_parts(
+                parts[0, k],
+                parts[1, k],
+                parts[2, k],
+                parts[3, k],
+                reaction[k, 4],
+                reaction[k, 5],
+                reaction[k, 6],
+                cos_yaw,
+                sin_yaw,
+            )
+        else:
+            u, v = turned_offsets(x - center[k, 0], y - center[k, 1], cos_yaw, sin_yaw)
+            nx, ny, nz = gradient_of(
+                u,
+                v,
+                z - center[k, 2],
+                axes[k, 0],
+                axes[k, 1],
+                axes[k, 2],
+                exponents[k, 0],
+                exponents[k, 1],
+                exponents[k, 2],
+                cos_yaw,
+                sin_yaw,
+            )
+        if prepared:
+            rho, sigma = reaction[k, 0], reaction[k, 1]
+            cos_theta, sin_theta = reaction[k, 2], reaction[k, 3]
+        else:
+            rho, sigma, theta = reaction[3 * k], reaction[3 * k + 1], reaction[3 * k + 2]
+            cos_theta, sin_theta = math.cos(theta), math.sin(theta)
+        fx, fy, fz = _modulation_term(
+            nx, ny, nz, ux, uy, uz, gammas[k], rho, sigma, cos_theta, sin_theta
         )
-        rho, sigma, theta = params[3 * k], params[3 * k + 1], params[3 * k + 2]
-        fx, fy, fz = modulation_term(nx, ny, nz, ux, uy, uz, gammas[k], rho, sigma, theta)
         w = ws.weights[j]
         flow_x += w * fx
         flow_y += w * fy
@@ -271,9 +353,17 @@ def modulated_flow(x, y, z, ux, uy, uz, params, g: Geometry, influence_ratio, ws
 @numba.njit(cache=True, inline="always")
 def modulation_term(nx, ny, nz, ux, uy, uz, gamma, rho, sigma, theta):
     """M_k u for one building (eq. 21) from its normal n_k, Gamma_k and (rho, sigma, theta)."""
+    return _modulation_term(
+        nx, ny, nz, ux, uy, uz, gamma, rho, sigma, math.cos(theta), math.sin(theta)
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _modulation_term(nx, ny, nz, ux, uy, uz, gamma, rho, sigma, cos_theta, sin_theta):
+    """:func:`modulation_term` from cos(theta) and sin(theta)."""
     n_sq = nx * nx + ny * ny + nz * nz
     n_norm = math.sqrt(n_sq)
-    tx, ty, tz = tangent_at(nx, ny, nz, theta)
+    tx, ty, tz = tangent_of(nx, ny, nz, cos_theta, sin_theta)
     t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
     # Gamma^(1/rho) as exp(log(Gamma) / rho): one log for both powers.
     log_gamma = math.log(gamma)
@@ -300,6 +390,16 @@ def flow_heading(
     """Heading command psi_c = atan2(u_y, u_x) of the level disturbed flow (eq. 27) [rad]."""
     ux, uy, uz = goal_flow_at(x, y, z, goal_x, goal_y, goal_z, speed)
     flow_x, flow_y, _ = modulated_flow(x, y, z, ux, uy, uz, params, g, influence_ratio, ws)
+    return level_heading(flow_x, flow_y)
+
+
+@numba.njit(cache=True, inline="always")
+def prepared_heading(
+    x, y, z, goal_x, goal_y, goal_z, speed, terms, g: Geometry, influence_ratio, ws: Workspace
+):
+    """:func:`flow_heading` with the reaction as :func:`reaction_terms_into`'s ``terms``."""
+    ux, uy, uz = goal_flow_at(x, y, z, goal_x, goal_y, goal_z, speed)
+    flow_x, flow_y, _ = prepared_flow(x, y, z, ux, uy, uz, terms, g, influence_ratio, ws)
     return level_heading(flow_x, flow_y)
 
 

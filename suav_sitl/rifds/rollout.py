@@ -20,16 +20,20 @@ from suav_sitl.buildings import (
     Geometry,
     as_arrays,
     level_gammas_into,
+    level_gammas_parts_into,
     vertical_terms_into,
 )
 from suav_sitl.energy import stored_energy
 from suav_sitl.rifds.flow import (
     LOCAL_PASS_MIN_BUILDINGS,
+    TERMS,
     Workspace,
     disturbed_flow,
     flow_heading,
     gammas_near,
     goal_distance,
+    prepared_heading,
+    reaction_terms_into,
     workspace,
 )
 from suav_sitl.scenario import Scenario
@@ -280,6 +284,8 @@ def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, 
     energy_min = energy
     shadow_steps = 0
     outcome = STEP_CAP
+    terms = np.empty((g.center.shape[0], TERMS))
+    reaction_terms_into(params, height, g, terms)
     vertical_terms_into(height, g, ws.vertical)
     gammas_near(x, y, ws.vertical, g, c.influence_ratio, ws)
     k = 0
@@ -289,8 +295,8 @@ def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, 
             break
         if k == c.max_steps:
             break
-        course = flow_heading(
-            x, y, height, c.goal_x, c.goal_y, height, speed, params, g, c.influence_ratio, ws
+        course = prepared_heading(
+            x, y, height, c.goal_x, c.goal_y, height, speed, terms, g, c.influence_ratio, ws
         )
         command = dynamics.heading_for_course(course, speed, c.wind_north, c.wind_east)
         bank = dynamics.restrained_bank(heading, command, speed, c.dt, c.max_bank)
@@ -321,7 +327,7 @@ def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, 
         if c.local_pass:
             gammas_near(x, y, ws.vertical, g, c.influence_ratio, ws)
         else:
-            ws.lowest[0] = level_gammas_into(x, y, ws.vertical, g, ws.gammas)
+            ws.lowest[0] = level_gammas_parts_into(x, y, ws.vertical, g, ws.gammas, ws.parts)
         if ws.lowest[0] <= 1.0:
             outcome = COLLIDED
             k += 1
