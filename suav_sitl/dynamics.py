@@ -85,8 +85,6 @@ def heading_for_course(course, speed, wind_north, wind_east):
     right of the track): psi = chi - asin(w_x / V), the crab angle. In still air psi = chi.
     Speed and wind [m/s]; the crosswind must stay below the airspeed.
     """
-    if wind_north == 0.0 and wind_east == 0.0:
-        return course  # still air: the same heading as course - asin(0), without the trig
     crosswind = -wind_north * math.sin(course) + wind_east * math.cos(course)
     return course - math.asin(crosswind / speed)
 
