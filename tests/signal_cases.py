@@ -5,7 +5,8 @@ Shared by ``tests/test_signals.py`` (a few seeded rounds) and ``tools/signal_rou
 three plans first instead, with a small budget), sends one signal after a random delay and
 then checks: the command ends within :data:`PARENT_TIMEOUT`, its SITL child within
 :data:`CHILD_TIMEOUT` after it (no orphan, no stuck process), the log (when one was begun)
-reads, and no ``suav-sitl-*`` temporary folder is left behind.
+reads, and says its run was aborted when SIGTERM interrupted it, and no ``suav-sitl-*``
+temporary folder is left behind.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ class Counts:
     logs_read: int = 0
     no_log: int = 0
     completed: int = 0  # the flight ended before the signal
+    aborted: int = 0  # logs that say their run was aborted
     problems: list[str] = field(default_factory=list)
 
 
@@ -113,10 +115,16 @@ def one_round(rng: random.Random, folder: Path, counts: Counts, python: str = sy
         os.kill(pid, signal.SIGKILL)
     if log.exists():
         try:
-            read_log(log)
+            flown = read_log(log)
             counts.logs_read += 1
         except Exception as error:  # noqa: BLE001 - an unreadable log is the failure counted
             counts.problems.append(f"{what}: the log does not read: {error}")
+        else:
+            counts.aborted += flown.aborted
+            # Exit status 143: the signal interrupted the run, whose log must not read as
+            # a completed flight.
+            if parent.returncode == 128 + signal.SIGTERM and flown.status == "completed":
+                counts.problems.append(f"{what}: an interrupted run's log reads as completed")
     else:
         counts.no_log += 1
     leftovers = [p.name for p in tmp.iterdir() if p.name.startswith("suav-sitl-")]

@@ -116,14 +116,12 @@ def flight(tmp_path_factory, request):
 def test_step_channels_round_trip(flight):
     log = read_log(flight["path"])
     assert log.complete and log.problem == ""
+    assert log.status == "completed" and not log.aborted and log.abort_reason == ""
     assert log.step_count == N_STEPS + 1
     samples = log.samples
-    for name in SAMPLE_FIELDS:
+    for name in SAMPLE_FIELDS:  # t too: it is the messages' own field, not the log time
         expected = np.asarray(flight["samples"][name])
-        if name == "t":
-            np.testing.assert_allclose(samples[name], expected, rtol=0, atol=1e-9)
-        else:
-            np.testing.assert_array_equal(samples[name], expected, err_msg=name)
+        np.testing.assert_array_equal(samples[name], expected, err_msg=name)
     np.testing.assert_array_equal(samples["bank_command"], flight["commands"])
     np.testing.assert_array_equal(samples["bank_limit"], SCENARIO.aircraft.max_bank)
     # The commands went beyond the limit, the flown bank did not.
@@ -140,7 +138,9 @@ def test_pose_and_fix_channels(flight):
     np.testing.assert_array_equal(pose["pose.position.x"], s["y"])  # enu: x east
     np.testing.assert_array_equal(pose["pose.position.y"], s["x"])  # enu: y north
     np.testing.assert_array_equal(pose["pose.position.z"], s["z"])
-    np.testing.assert_allclose(pose["timestamp"], s["t"], atol=1e-9)
+    # The stamps are UTC (see test_log_times_are_the_departure_in_utc); t from departure.
+    np.testing.assert_allclose(pose["t"], s["t"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(pose["timestamp"], pose["log_time"] * 1e-9, rtol=0, atol=1e-6)
     attitude = log.attitude
     np.testing.assert_allclose(attitude["bank"], s["bank"], atol=1e-12)
     wrapped = np.angle(np.exp(1j * (attitude["heading"] - s["heading"])))
@@ -325,8 +325,10 @@ def test_the_background_recorder_forwards_the_recorder_s_api():
 
 def test_wire_encoders_match_protobuf():
     rng = np.random.default_rng(3)
-    for t_ns in (0, 999_999_999, 1_000_000_000, 3_599_900_000_123):
+    for t_ns in (0, 999_999_999, 1_000_000_000, 3_599_900_000_123, 1_488_341_692_800_000_001):
         ts = wire.timestamp_body(t_ns)
+        t = float(rng.uniform(0, 4000))
+        stamp = wire.stamp_fields(t, ts)
         v = rng.normal(size=8) * 100
         pose = PoseInFrame.FromString(wire.pose_in_frame(ts, wire.frame_field("enu"), *v[:7]))
         expected = PoseInFrame(frame_id="enu")
@@ -342,9 +344,10 @@ def test_wire_encoders_match_protobuf():
         assert (fix.latitude, fix.longitude, fix.altitude, fix.frame_id) == (*v[:3], "enu")
         assert (fix.color.r, fix.color.g, fix.color.b, fix.color.a) == (0.5, 0.25, 1.0, 1.0)
         assert fix.timestamp.ToNanoseconds() == t_ns
-        energy = schemas.Energy.FromString(wire.energy(ts, *v[:6]))
+        energy = schemas.Energy.FromString(wire.energy(stamp, *v[:6]))
         assert [energy.energy, energy.p_in, energy.reflected] == [v[0], v[1], v[5]]
-        control = schemas.Control.FromString(wire.control(ts, *v[:4]))
+        assert energy.t == t and energy.timestamp.ToNanoseconds() == t_ns
+        control = schemas.Control.FromString(wire.control(stamp, *v[:4]))
         assert [control.bank_command, control.bank, control.heading, control.bank_limit] == list(
             v[:4]
         )
@@ -354,32 +357,34 @@ def test_wire_encoders_match_protobuf():
         p, q = expected.translation, expected.rotation
         p.x, p.y, p.z, q.x, q.y, q.z, q.w = v[:7]
         assert transform == expected
-        wind = schemas.Wind.FromString(wire.wind(ts, *v[:8]))
+        wind = schemas.Wind.FromString(wire.wind(stamp, *v[:8]))
         assert [getattr(wind, name) for name, _, _ in schemas.MESSAGES["Wind"]] == list(v[:8])
-        assert wind.timestamp.ToNanoseconds() == t_ns
-        sun = schemas.Sun.FromString(wire.sun(ts, *v[:3]))
+        assert wind.timestamp.ToNanoseconds() == t_ns and wind.t == t
+        sun = schemas.Sun.FromString(wire.sun(stamp, *v[:3]))
         assert sun.cos_incidence == v[2] and sun.timestamp.ToNanoseconds() == t_ns
+        assert sun.t == t
         for caster, name in ((-1, ""), (0, "T1"), (300, "far")):
             shadow = schemas.Shadow.FromString(
-                wire.shadow(ts, caster >= 0, wire.shadow_tail(caster, name))
+                wire.shadow(stamp, caster >= 0, wire.shadow_tail(caster, name))
             )
-            assert (shadow.in_shadow, shadow.caster, shadow.caster_name) == (
+            assert (shadow.in_shadow, shadow.caster, shadow.caster_name, shadow.t) == (
                 caster >= 0,
                 caster,
                 name,
+                t,
             )
         data = bytes(range(256)) * 2
         frame = schemas.MavlinkFrame.FromString(
-            wire.mavlink_frame(
-                wire.timestamp_field(t_ns), wire.mavlink_head("uplink", "X", 70000, 255, 190), data
-            )
+            wire.mavlink_frame(stamp, wire.mavlink_head("uplink", "X", 70000, 255, 190), data)
         )
-        assert (frame.direction, frame.name, frame.msg_id, frame.data) == (
+        assert (frame.direction, frame.name, frame.msg_id, frame.data, frame.t) == (
             "uplink",
             "X",
             70000,
             data,
+            t,
         )
+        assert frame.timestamp.ToNanoseconds() == t_ns
 
 
 def test_truncated_files_are_read_up_to_the_damage(flight, tmp_path):
@@ -424,9 +429,107 @@ def test_record_plan_writes_a_plan_log(tmp_path):
 def test_log_info_cli(flight, capsys):
     assert main(["log", "info", str(flight["path"])]) == 0
     out = capsys.readouterr().out
-    assert "complete" in out and "241 steps" in out
+    assert out.splitlines()[0].endswith("  complete") and "241 steps" in out
     assert "SET_ATTITUDE_TARGET" in out and "/vehicle/pose" in out and "iwoa/balanced" in out
     assert main(["log", "info", str(flight["path"].with_name("nope.mcap"))]) == 2
+
+
+# --- How the run ended: the status record ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("background", [False, True], ids=["in-process", "background"])
+def test_a_run_that_raises_leaves_a_whole_log_marked_aborted(tmp_path, background, capsys):
+    path = tmp_path / "raised.mcap"
+    samples = dynamics.fly_banks(SCENARIO, COMMANDS[:30])
+    with (
+        pytest.raises(ZeroDivisionError),
+        open_recorder(path, SCENARIO, background=background) as recorder,
+    ):
+        recorder.record_samples(samples)
+        recorder.flush()
+        _ = 1 / 0
+    log = read_log(path)
+    assert log.complete and log.problem == ""  # a whole MCAP file, footer and all
+    assert log.status == "aborted" and log.aborted
+    assert log.abort_reason == "ZeroDivisionError: division by zero"
+    np.testing.assert_array_equal(log.samples["energy"], samples["energy"])  # nothing lost
+    assert main(["log", "info", str(path)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.endswith("  aborted: ZeroDivisionError: division by zero"), first
+    # The steps it holds pass the replay check; the log still fails, for the abort.
+    assert main(["log", "check", str(path), "--only", "replay"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL  run_completed  aborted: ZeroDivisionError: division by zero" in out
+    assert "ok    replay" in out
+
+
+def test_a_completed_run_passes_the_check_that_an_aborted_one_fails(flight, capsys):
+    assert main(["log", "check", str(flight["path"]), "--only", "replay"]) == 0
+    assert "run_completed" not in capsys.readouterr().out
+
+
+def test_close_in_a_finally_clause_sees_the_exception(tmp_path):
+    """A recorder closed by hand on an exception's way out (not a with-block) says so."""
+    path = tmp_path / "finally.mcap"
+    recorder = FlightRecorder(path, SCENARIO)
+    with pytest.raises(KeyboardInterrupt):
+        try:
+            raise KeyboardInterrupt
+        finally:
+            recorder.close()
+    assert read_log(path).abort_reason == "interrupted by SIGINT"
+    recorder = FlightRecorder(path, SCENARIO)
+    recorder.mark_aborted("the link was lost")
+    recorder.mark_aborted("a later reason")  # the first one stands
+    recorder.close()
+    assert read_log(path).abort_reason == "the link was lost"
+
+
+@pytest.mark.parametrize(
+    "error, reason",
+    [
+        (None, ""),
+        (SystemExit(0), ""),
+        (SystemExit(None), ""),
+        (SystemExit(128 + signal.SIGTERM), "interrupted by SIGTERM"),
+        (SystemExit(128 + signal.SIGHUP), "interrupted by SIGHUP"),
+        (SystemExit(2), "exit status 2"),
+        (SystemExit("suav-sitl: error: bad"), "suav-sitl: error: bad"),
+        (KeyboardInterrupt(), "interrupted by SIGINT"),
+        (UserError("  x.json: no\n  such file "), "UserError: x.json: no"),
+        (ValueError(), "ValueError"),
+    ],
+)
+def test_abort_reasons_are_one_line(error, reason):
+    from suav_sitl.record.metadata import abort_reason, status_metadata
+
+    assert abort_reason(error) == reason
+    status = status_metadata(reason)
+    assert status == {"status": "aborted" if reason else "completed", "reason": reason}
+    assert len(abort_reason(RuntimeError("x" * 5000))) <= 300
+
+
+def test_a_damaged_status_record_is_refused(tmp_path):
+    """A status other than completed/aborted, or one that contradicts its reason, is one
+    line (exit status 2), not a log called complete."""
+    from suav_sitl.record.metadata import status_metadata
+
+    for name, status in (
+        ("other", {"status": "done", "reason": ""}),
+        ("reasonless", {"status": "aborted", "reason": ""}),
+        ("contradicted", {"status": "completed", "reason": "boom"}),
+    ):
+        path = tmp_path / f"{name}.mcap"
+        recorder = FlightRecorder(path, SCENARIO)
+        recorder._writer.add_metadata("status", status)  # as a damaged file would hold it
+        recorder._writer.finish()
+        recorder._file.close()
+        recorder._closed = True
+        recorder._restore_signal_handlers()
+        with pytest.raises(UserError, match="metadata 'status'"):
+            read_log(path)
+        assert main(["log", "info", str(path)]) == 2
+    assert status_metadata("  ") == {"status": "completed", "reason": ""}
 
 
 # --- Nothing lost: signals, in a child process --------------------------------------------------
@@ -496,6 +599,7 @@ def test_interrupt_finishes_the_file(tmp_path, sig, code, mode):
     assert returncode == code
     log = read_log(path)
     assert log.complete, log.problem
+    assert log.status == "aborted" and log.abort_reason == f"interrupted by {sig.name}"
     assert log.step_count >= 400
     with open(path, "rb") as stream:  # the summary and index are there too
         summary = make_reader(stream).get_summary()
@@ -509,7 +613,7 @@ def test_sigkill_keeps_the_written_chunks(tmp_path):
     path, returncode = _run_child(tmp_path, signal.SIGKILL, "writing")
     assert returncode == -signal.SIGKILL
     log = read_log(path)
-    assert not log.complete
+    assert not log.complete and log.status == "incomplete"
     # Exactly what was flushed before the kill: the metadata, the scene and 200 steps.
     assert log.step_count == 200
     assert log.metadata["scenario"]["text"] == SCENARIO.text
@@ -528,6 +632,7 @@ def test_sigkill_of_a_background_recorder_s_owner_keeps_everything_sent(tmp_path
         time.sleep(0.2)
         log = read_log(path)
     assert log.complete, log.problem
+    assert log.aborted and "without closing the log" in log.abort_reason
     assert log.step_count >= 400  # every step sent before the kill
     expected = dynamics.fly_banks(SCENARIO, np.full(300, 0.2))
     # The child flies the 301 records over and over: each one is in the log.
@@ -587,11 +692,15 @@ def _wait_gone(pid, timeout=30.0):
     return False
 
 
-def test_plan_and_fly_interrupted_finishes_its_log(tmp_path):
-    log_path, code, sitl_pid = _fly_until(tmp_path, signal.SIGINT)
-    assert code in (130, -signal.SIGINT)  # see test_ctrl_c_stops_plan_and_fly_and_its_child
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_plan_and_fly_interrupted_finishes_its_log(tmp_path, sig):
+    log_path, code, sitl_pid = _fly_until(tmp_path, sig)
+    # SIGINT: see test_ctrl_c_stops_plan_and_fly_and_its_child.
+    assert code in (128 + sig, -sig)
     log = read_log(log_path)
     assert log.complete, log.problem
+    # Read as an interrupted run, not as a complete flight.
+    assert log.status == "aborted" and log.abort_reason == f"interrupted by {sig.name}"
     assert log.step_count >= 20 and len(log.mavlink["t"]) > 0
     assert _state_checks_pass(log)
     assert _wait_gone(sitl_pid)
@@ -601,7 +710,7 @@ def test_plan_and_fly_killed_keeps_its_log(tmp_path):
     log_path, code, sitl_pid = _fly_until(tmp_path, signal.SIGKILL)
     assert code == -signal.SIGKILL
     log = read_log(log_path)
-    assert not log.complete
+    assert not log.complete and log.status == "incomplete"
     assert log.step_count >= 20
     assert _state_checks_pass(log)
     assert _wait_gone(sitl_pid)

@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
+from suav_sitl.errors import UserError
 from suav_sitl.record import read_log
 from suav_sitl.record.reader import FlightLog
-from suav_sitl.record.replay_checks import CHECKS, run_checks
+from suav_sitl.record.replay_checks import CHECKS, CheckResult, run_checks
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,7 +23,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info.set_defaults(func=_info)
     check = actions.add_parser(
         "check",
-        help="run the replay checks on a flight log (exit status 1 if one fails)",
+        help="run the replay checks on a flight log (exit status 1 if one fails, or if the "
+        "run that wrote it was aborted)",
         description="Checks: " + ", ".join(CHECKS) + ". See suav_sitl.record.replay_checks.",
     )
     check.add_argument("log", metavar="FILE.mcap")
@@ -56,6 +58,9 @@ def _check(args: argparse.Namespace) -> int:
     if log.truncated:
         print(f"{args.log}: incomplete file ({log.problem}); checking the steps it holds")
     results = run_checks(log, args.only)
+    if log.aborted:  # however the steps it holds check, the run did not complete
+        print(f"{args.log}: the run was aborted; checking the steps it holds")
+        results.insert(0, CheckResult("run_completed", False, f"aborted: {log.abort_reason}"))
     width = max(len(r.name) for r in results)
     for result in results:
         print(f"{result.status:4s}  {result.name:{width}s}  {result.detail}")
@@ -77,16 +82,35 @@ def _size(path: Path) -> str:
     return f"{size / 1024:.0f} KiB" if size < 1024**2 else f"{size / 1024**2:.1f} MiB"
 
 
+def _departure_utc(log: FlightLog) -> str:
+    """The departure in UTC, and whether the log's times are stamped there (older logs'
+    start at 1970)."""
+    try:
+        utc = log.departure_utc.isoformat(timespec="milliseconds").replace("+00:00", "Z")
+    except (UserError, OverflowError):
+        return "? UTC"
+    return utc if log.log_time_origin else f"{utc} (log times from 1970, an older log)"
+
+
+def _state(log: FlightLog) -> str:
+    """How the run ended, and whether the file is whole."""
+    cut = f"INCOMPLETE: {log.problem}"
+    if log.aborted:
+        return f"aborted: {log.abort_reason}" + ("" if log.complete else f"; {cut}")
+    return "complete" if log.complete else cut
+
+
 def describe(log: FlightLog) -> str:
     """A one-screen summary of a log: origin, plan, flight, MAVLink and channels."""
     recording = log.metadata.get("recording", {})
     scenario = log.metadata.get("scenario", {})
-    state = "complete" if log.complete else f"INCOMPLETE: {log.problem}"
+    state = _state(log)
     lines = [
         f"{log.path}  {_size(log.path)}  {state}",
         f"recording  source {recording.get('source', '?')}  "
         f"format {recording.get('format', '?')} v{recording.get('version', '?')}  "
-        f"departure {recording.get('departure', '?')} ({recording.get('clock', '?')} clock)",
+        f"departure {recording.get('departure', '?')} ({recording.get('clock', '?')} clock) "
+        f"= {_departure_utc(log)}",
         f"scenario   {scenario.get('name', '?')} ({scenario.get('source', '?')})",
     ]
     info = log.plan_info

@@ -38,7 +38,8 @@ from suav_sitl.record.log_checks import (
     same_as_before,
 )
 from suav_sitl.record.mcapio import MAGIC
-from suav_sitl.record.schemas import planned_path_field
+from suav_sitl.record.metadata import ABORTED, COMPLETED, STATUSES
+from suav_sitl.record.schemas import MESSAGES, PACKAGE, planned_path_field
 from suav_sitl.record.writer import (
     OPTIONAL_STEP_TOPICS,
     STEP_TOPICS,
@@ -70,8 +71,11 @@ class FlightLog:
     ----------
     path : the file.
     channels : topic -> field -> array, one entry per message in time order. Every topic has
-        ``t`` (simulation time [s]) and ``log_time`` [ns] (a message field of either name is
-        stored as ``t_`` or ``log_time_``). Nested fields are joined by dots
+        ``t`` (simulation time since departure [s]: a ``suav_sitl`` message's own field
+        ``t``, else the log time less :attr:`log_time_origin`) and ``log_time`` [ns since
+        the Unix epoch] (any other message field of either name is stored as ``t_`` or
+        ``log_time_``). ``timestamp`` fields are the messages' UTC times [s since the epoch]
+        (in logs from before the times were UTC: t). Nested fields are joined by dots
         (``pose.position.x``); a ``google.protobuf.Timestamp`` becomes seconds. Repeated
         fields hold one array per message (an object array); strings and bytes are object
         arrays.
@@ -81,6 +85,9 @@ class FlightLog:
     schemas : topic -> schema name.
     complete : whether the file ends with its footer.
     problem : what stopped the reading early, if anything ("" when complete).
+
+    How the run ended is :attr:`status` (with :attr:`abort_reason`): a file can be complete
+    (footer and all) and yet be the log of an aborted run.
     """
 
     path: Path
@@ -97,6 +104,28 @@ class FlightLog:
         return not self.complete
 
     @property
+    def status(self) -> str:
+        """How the run that wrote the log ended: ``"completed"``, ``"aborted"`` (see
+        :attr:`abort_reason`) or ``"incomplete"`` (the file was cut short, the writer killed).
+
+        From the ``status`` record; a log without one (written before it existed, or cut
+        short before it) is ``completed`` when it ends with its footer, else ``incomplete``.
+        """
+        recorded = self.metadata.get("status", {}).get("status", COMPLETED)
+        if recorded == ABORTED:
+            return ABORTED
+        return COMPLETED if self.complete else INCOMPLETE
+
+    @property
+    def aborted(self) -> bool:
+        return self.status == ABORTED
+
+    @property
+    def abort_reason(self) -> str:
+        """Why the run was aborted, in one line ("" unless :attr:`aborted`)."""
+        return self.metadata["status"].get("reason", "") if self.aborted else ""
+
+    @property
     def scenario(self):
         """The scenario flown, parsed from the ``scenario`` metadata."""
         if self._scenario is None:
@@ -107,6 +136,20 @@ class FlightLog:
                 raise UserError(f"{self.path}: the log holds no scenario metadata")
             self._scenario = parse_scenario(info["text"], info.get("source", str(self.path)))
         return self._scenario
+
+    @property
+    def log_time_origin(self) -> int:
+        """The log time of t = 0 [ns since the Unix epoch]: the departure in UTC, or 0 in a
+        log from before the times were UTC."""
+        return _log_time_origin(self.path, self.metadata)
+
+    @property
+    def departure_utc(self):
+        """The flight's departure as an aware UTC datetime (from the scenario, so also for
+        logs stamped from 1970)."""
+        from suav_sitl.record.metadata import departure_utc
+
+        return departure_utc(self.scenario)
 
     @property
     def source(self) -> str:
@@ -290,6 +333,8 @@ class _Extractor:
 
 #: Log times [ns] must fit numpy's int64 (2**63 ns is about 292 years).
 _MAX_LOG_TIME = 2**63
+#: A message's own t [s] must be less than this, in size, to be a log time (as ns in int64).
+_MAX_T = 9e9
 _RECORD = struct.Struct("<BQ")  # opcode, length
 _MESSAGE = struct.Struct("<HIQQ")  # channel, sequence, log time, publish time
 _PARSED = {
@@ -436,6 +481,64 @@ def _check_fields(path: Path, topic: str, schema_name: str, extractor: _Extracto
             )
 
 
+#: ``FlightLog.status`` of a file cut short.
+INCOMPLETE = "incomplete"
+#: The ``suav_sitl`` messages, which carry their own ``t`` (see ``schemas``).
+_OWN_MESSAGES = frozenset(f"{PACKAGE}.{name}" for name in MESSAGES)
+
+
+def _log_time_origin(path: Path, metadata: dict) -> int:
+    """The log time of t = 0 [ns]: the ``recording`` record's ``log_time_origin``, or 0 in
+    a log from before it (stamped at t since departure)."""
+    text = metadata.get("recording", {}).get("log_time_origin")
+    if text is None:
+        return 0
+    if not (text.isascii() and text.isdigit()) or int(text) >= _MAX_LOG_TIME:
+        raise UserError(
+            f"{path}: metadata 'recording': log_time_origin {text!r} is not a log time in ns"
+        )
+    return int(text)
+
+
+def _times(path: Path, topic: str, schema_name: str, arrays: dict, origin: int) -> np.ndarray:
+    """A channel's ``t`` [s since departure]: a ``suav_sitl`` message's own field ``t``
+    (which must agree with its log time), else the log time less ``origin``.
+
+    The field is read where it is (stored by the extractor as ``t_``) and removed from
+    ``arrays``; a ``suav_sitl`` message from before the field existed has none."""
+    since = arrays["log_time"] - origin
+    own = arrays.get("t_") if schema_name in _OWN_MESSAGES else None
+    if own is None or own.dtype != np.float64:
+        return since * 1e-9
+    del arrays["t_"]
+    finite = np.isfinite(own) & (np.abs(own) < _MAX_T)
+    stamped = np.zeros(len(own), np.int64)
+    stamped[finite] = np.round(own[finite] * 1e9)
+    bad = np.flatnonzero(~finite | (stamped != since))
+    if len(bad):
+        k = int(bad[0])
+        raise UserError(
+            f"{path}: {topic}: message {k} has t = {float(own[k])!r} s but is logged at "
+            f"{float(since[k] * 1e-9)!r} s after departure (damaged)"
+        )
+    return own
+
+
+def _check_status(path: Path, status: Table) -> None:
+    """Refuse a ``status`` record that says neither completed nor aborted, or gives a reason
+    with completed or none with aborted (damaged)."""
+    value, reason = status["status"], status["reason"]
+    if value not in STATUSES:
+        raise UserError(
+            f"{path}: metadata 'status': status {value!r} is not one of "
+            f"{', '.join(STATUSES)} (a damaged or foreign log)"
+        )
+    if (value == ABORTED) != bool(reason):
+        raise UserError(
+            f"{path}: metadata 'status': status {value!r} with reason {reason!r} (damaged)"
+        )
+
+
 def read_log(path: str | Path) -> FlightLog:
     """Read a flight log written by :class:`~suav_sitl.record.FlightRecorder`.
 
@@ -487,18 +590,21 @@ def read_log(path: str | Path) -> FlightLog:
                 _check_fields(path, topic, schema.name if schema else "", extractor)
             extractor.add(message, log_time)
             if extractor.has_nested_lists:
-                nested.setdefault(channel_id, []).append((log_time * 1e-9, message))
+                nested.setdefault(channel_id, []).append((log_time, message))
         elif isinstance(record, Channel):
             channels[record.id] = same_as_before(path, channels.get(record.id), record)
         elif isinstance(record, Schema):
             schemas[record.id] = same_as_before(path, schemas.get(record.id), record)
         elif isinstance(record, Metadata):
             metadata[record.name] = Table(record.metadata, f"{path}: metadata {record.name!r}")
+            if record.name == "status":
+                _check_status(path, metadata["status"])
     if records.bad_magic:
         raise UserError(f"{path}: not an MCAP file")
     complete = records.closed
     problem = "" if complete else records.problem
 
+    origin = _log_time_origin(path, metadata)
     out_channels: dict[str, dict[str, np.ndarray]] = {}
     out_messages: dict[str, list] = {}
     out_schemas: dict[str, str] = {}
@@ -512,16 +618,20 @@ def read_log(path: str | Path) -> FlightLog:
             order = np.argsort(log_time, kind="stable")
             arrays = {k: v[order] for k, v in arrays.items()}
             arrays["log_time"] = log_time[order]
-            arrays["t"] = log_time[order] * 1e-9
+            arrays["t"] = _times(path, topic, out_schemas[topic], arrays, origin)
             out_channels[topic] = Table(arrays, f"{path}: {topic}")
             if channel_id in nested:
-                out_messages[topic] = sorted(nested[channel_id], key=lambda item: item[0])
+                out_messages[topic] = sorted(
+                    ((float((t - origin) * 1e-9), m) for t, m in nested[channel_id]),
+                    key=lambda item: item[0],
+                )
         elif channel_id in raw:
             log_time = np.asarray([r[0] for r in raw[channel_id]], dtype=np.int64)
             data = np.empty(len(log_time), dtype=object)
             data[:] = [r[1] for r in raw[channel_id]]
             out_channels[topic] = Table(
-                {"log_time": log_time, "t": log_time * 1e-9, "data": data}, f"{path}: {topic}"
+                {"log_time": log_time, "t": (log_time - origin) * 1e-9, "data": data},
+                f"{path}: {topic}",
             )
         else:
             out_channels[topic] = Table(

@@ -12,6 +12,7 @@ Both satisfy :class:`Recorder`; :func:`open_recorder` makes either one::
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -19,6 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from suav_sitl.flight_record import record_at
+from suav_sitl.record.metadata import abort_reason
 from suav_sitl.record.signals import SafePointSignals
 from suav_sitl.scenario import Scenario
 
@@ -45,6 +47,8 @@ class Recorder(Protocol):
     def __exit__(self, *exc_info) -> None: ...
 
     def close(self) -> None: ...
+
+    def mark_aborted(self, reason: str) -> None: ...
 
     def flush(self) -> None: ...
 
@@ -105,16 +109,37 @@ def open_recorder(
 
 
 class RecorderBase(SafePointSignals):
-    """What both recorders share: the context manager, and the calls made of other calls
-    (the subclass has ``close``, ``record_step`` and ``record_mavlink``)."""
+    """What both recorders share: the context manager, the run's status, and the calls made
+    of other calls (the subclass has ``close``, ``record_step`` and ``record_mavlink``).
+
+    The run's status: ``close`` ends the log with a ``status`` record
+    (:mod:`suav_sitl.record.metadata`), ``aborted`` when :meth:`mark_aborted` was called or
+    when ``close`` runs while an exception propagates (a ``with`` block or a ``finally``
+    clause left by an exception, Ctrl-C or SIGTERM), else ``completed``.
+    """
 
     _closed: bool
+    _abort_reason: str = ""
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc_info) -> None:
+    def __exit__(self, exc_type, error, traceback) -> None:
+        self.mark_aborted(abort_reason(error))
         self.close()
+
+    def mark_aborted(self, reason: str) -> None:
+        """Have the log say the run was aborted, for ``reason`` (one line; "" does nothing).
+
+        The first reason given stands. It only sets an attribute, so a signal handler may
+        call it; the ``status`` record is written by ``close``."""
+        if reason and not self._abort_reason:
+            self._abort_reason = str(reason)
+
+    def _closing_reason(self) -> str:
+        """Why the run was aborted, for ``close``: :meth:`mark_aborted`'s reason, else the
+        exception propagating through the caller of ``close``; "" for a completed run."""
+        return self._abort_reason or abort_reason(sys.exc_info()[1])
 
     @property
     def closed(self) -> bool:

@@ -2,7 +2,8 @@
 
 Everything is converted from the log (a :class:`~suav_sitl.record.FlightLog`), in the
 ``enu`` frame (x east, y north, z up; why, see :data:`VIEW_3D_TITLE`), on the timeline
-``sim_time`` (a duration since departure). Entities:
+``sim_time`` (a duration since departure); the flight's own entities are also on ``utc``,
+the real time (the departure in UTC plus t). Entities:
 
 - ``world/buildings/<name>``: each building's true superquadric surface (eq. 1) as a mesh;
   ``world/buildings/labels`` names them at their roofs.
@@ -37,6 +38,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from suav_sitl.record import scene
+from suav_sitl.record.metadata import log_time_origin
 from suav_sitl.record.reader import FlightLog
 from suav_sitl.record.rerun_text import (
     EVENT_LEVEL,
@@ -249,11 +251,43 @@ def log_to_rerun(log: FlightLog, rec: rr.RecordingStream) -> None:
     log_text(log, rec)
 
 
+#: The second timeline of the flight's entities: the real time, in UTC.
+UTC_TIMELINE = "utc"
+
+
+def _utc(log: FlightLog, t) -> np.ndarray | None:
+    """The departure in UTC plus ``t`` [s], as datetime64[ns]; None where the departure
+    cannot be dated (see ``metadata.log_time_origin``)."""
+    origin = log_time_origin(log.scenario)
+    if not origin:
+        return None
+    stamps = origin + np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+    return stamps.astype("datetime64[ns]")
+
+
+def _timelines(log: FlightLog, t: np.ndarray) -> list[rr.TimeColumn]:
+    """The time columns of samples at ``t`` [s]: :data:`TIMELINE`, the time since departure,
+    and :data:`UTC_TIMELINE`, the real time."""
+    columns = [rr.TimeColumn(TIMELINE, duration=t)]
+    utc = _utc(log, t)
+    if utc is not None:
+        columns.append(rr.TimeColumn(UTC_TIMELINE, timestamp=utc))
+    return columns
+
+
+def _set_times(rec: rr.RecordingStream, log: FlightLog, t: float) -> None:
+    """Set both timelines of :func:`_timelines` to ``t`` [s]."""
+    rec.set_time(TIMELINE, duration=t)
+    utc = _utc(log, [t])
+    if utc is not None:
+        rec.set_time(UTC_TIMELINE, timestamp=utc[0])
+
+
 def _log_flight(log: FlightLog, rec: rr.RecordingStream) -> None:
     scenario = log.scenario
     samples = log.samples
     t = samples["t"]
-    times = [rr.TimeColumn(TIMELINE, duration=t)]
+    times = _timelines(log, t)
     points = scene.local_to_enu(samples["x"], samples["y"], samples["z"])
     shadow = samples["shadow"]
     colors = (PALETTE.flight_sunlit, PALETTE.flight_shadow)
@@ -294,7 +328,7 @@ def _log_flight(log: FlightLog, rec: rr.RecordingStream) -> None:
 
     # Shadow regions at flight height, whenever the sun has moved enough.
     for k in scene.shadow_redraws(samples["sun_elevation"], samples["sun_azimuth"]):
-        rec.set_time(TIMELINE, duration=float(t[k]))
+        _set_times(rec, log, float(t[k]))
         position = SunPosition(samples["sun_elevation"][k], samples["sun_azimuth"][k])
         for building, polygon in scene.shadow_regions(scenario, position):
             entity = f"world/shadows/{building.name}"
@@ -335,7 +369,7 @@ def _log_flight(log: FlightLog, rec: rr.RecordingStream) -> None:
         rec.log(entity, rr.SeriesLines(colors=color, names=name, widths=width), static=True)
         index = times
         if entity == "series/energy/planned":
-            index = [rr.TimeColumn(TIMELINE, duration=plan["t"])]
+            index = _timelines(log, plan["t"])
         rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=values))
 
 

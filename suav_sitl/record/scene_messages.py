@@ -9,7 +9,7 @@ describes the scene (the same palette and shapes as the rerun view).
 - ``/plan/path`` and ``/plan/scene``: :func:`planned_path` (every field of the flight
   record) and :func:`planned_path_update` (the path as a line, coloured by shadow).
 
-All times are simulation time since departure [ns].
+All times are log times: the departure in UTC plus t, in ns since the Unix epoch.
 """
 
 from __future__ import annotations

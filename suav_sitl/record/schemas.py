@@ -14,8 +14,9 @@ Why protobuf, for every channel:
 
 The messages are declared here with ``descriptor_pb2`` rather than compiled from ``.proto``
 files, so no ``protoc`` is needed; the MCAP file still carries the full, standard
-``FileDescriptorSet``. Every message starts with a ``google.protobuf.Timestamp`` holding the
-simulation time (seconds since departure), as the Foxglove schemas do.
+``FileDescriptorSet``. Every message starts with a ``google.protobuf.Timestamp``, the
+message's time in UTC (the departure's UTC time plus t), as the Foxglove schemas do, and
+the double ``t``, the simulation time since departure [s] (field 2, in every message).
 
 Units: angles [rad], speeds [m/s], powers [W], irradiances [W m^-2], energy [J]; see each
 field below.
@@ -48,7 +49,10 @@ def planned_path_field(name: str) -> str:
     return "time" if name == "t" else name
 
 
-#: name -> [(field, type, repeated)], after the leading ``timestamp`` field (number 1).
+#: The field of every ``suav_sitl`` message after ``timestamp``: t since departure [s].
+T_FIELD = "t"
+#: name -> [(field, type, repeated)], after the leading ``timestamp`` (number 1) and ``t``
+#: (number 2) fields.
 MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
     # E_total [J], P_in and P_out [W], and the beam, diffuse and reflected terms on the
     # wing [W m^-2] (after shadow), eqs. 9-16.
@@ -140,7 +144,13 @@ def _build_pool() -> descriptor_pool.DescriptorPool:
             type_name=".google.protobuf.Timestamp",
             label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL,
         )
-        for number, (field_name, kind, repeated) in enumerate(fields, start=2):
+        message.field.add(
+            name=T_FIELD,
+            number=2,
+            type=descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
+            label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL,
+        )
+        for number, (field_name, kind, repeated) in enumerate(fields, start=3):
             message.field.add(
                 name=field_name,
                 number=number,

@@ -15,12 +15,16 @@ What is kept when the flight stops:
 - ``close()``, Ctrl-C or SIGTERM in the parent: the child is told to finish and the parent
   waits for the file to be complete.
 - The parent killed (SIGKILL): the child reads the end of the pipe and finishes the file, so
-  it is complete up to the last step the parent sent.
+  it is complete up to the last step the parent sent (and marked aborted).
 - Both killed: the chunks the child had written remain readable, as with the in-process
   recorder.
 
+The log's ``status`` record is the parent's: ``aborted`` when its ``close()`` ran on an
+exception's way out (the reason goes down the pipe with the close), and also when the parent
+went without closing or the child got SIGTERM.
+
 The child ignores SIGINT (a Ctrl-C in a terminal reaches the whole process group; the parent
-handles it) and finishes the file on SIGTERM.
+handles it) and finishes the file on SIGTERM, at a safe point (never mid-message).
 """
 
 from __future__ import annotations
@@ -57,6 +61,8 @@ OP_INIT, OP_STEP, OP_FRAME, OP_CALL, OP_CLOSE = b"ISMCX"
 #: Pending bytes after which the buffer goes down the pipe even between steps.
 _SEND_AT = 1 << 16
 CLOSE_TIMEOUT = 120.0  # [s] for the child to finish the file
+#: The reason an aborted log gives when the recorder's owner went without closing it.
+_PARENT_GONE = "the recording process ended without closing the log (killed?)"
 
 
 def _optional(value) -> float:
@@ -133,8 +139,8 @@ class BackgroundRecorder(RecorderBase):
                 return
             self._closed = True
             try:
-                try:
-                    self._send(OP_CLOSE, b"")
+                try:  # the child writes the status: completed, or aborted for this reason
+                    self._send(OP_CLOSE, self._closing_reason().encode())
                     self._push()
                     self._pipe.close()
                 except (BrokenPipeError, OSError, ValueError):
@@ -285,18 +291,20 @@ def serve(stream, ready=None) -> int:
     if head is None or head[0] != OP_INIT:
         return 0  # the parent went before it said anything
     path, scenario, options = pickle.loads(_read_exactly(stream, _HEAD.unpack(head)[1]))
-    with FlightRecorder(path, scenario, handle_signals=False, **options) as recorder:
+    # SIGTERM (where its default is in place) becomes SystemExit at a safe point, which the
+    # with-block turns into a finished file marked aborted.
+    with FlightRecorder(path, scenario, handle_signals=True, **options) as recorder:
         if ready is not None:
             ready.write(b"+")
             ready.flush()
             ready.close()
         while True:
             head = _read_exactly(stream, _HEAD.size)
-            if head is None:
-                break  # the parent is gone: finish the file with what came
-            op, length = _HEAD.unpack(head)
+            op, length = _HEAD.unpack(head) if head is not None else (OP_CLOSE, 0)
             payload = _read_exactly(stream, length) if length else b""
-            if payload is None:
+            if head is None or payload is None:
+                # The parent is gone: finish the file with what came.
+                recorder.mark_aborted(_PARENT_GONE)
                 break
             if op == OP_FRAME:
                 t, msg_id, system, component, flag, name_length = _FRAME.unpack_from(payload)
@@ -326,6 +334,7 @@ def serve(stream, ready=None) -> int:
                 method, args, kwargs = pickle.loads(payload)
                 getattr(recorder, method)(*args, **kwargs)
             elif op == OP_CLOSE:
+                recorder.mark_aborted(payload.decode(errors="replace"))
                 break
             else:
                 raise ValueError(f"unknown recorder operation {op!r}")
@@ -334,16 +343,14 @@ def serve(stream, ready=None) -> int:
 
 def main() -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C for the group
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # the recorder's safe points handle it
     with contextlib.suppress(AttributeError, OSError):
         os.nice(19)  # the flight's processes come first; the writer takes the time they leave
-
-    def finish(signum, frame):
-        raise SystemExit(0)  # the with-block in serve() finishes the file
-
-    signal.signal(signal.SIGTERM, finish)
     try:
         return serve(sys.stdin.buffer, sys.stdout.buffer)
-    except SystemExit:
+    except SystemExit as stop:
+        if stop.code == 128 + signal.SIGTERM:
+            return 0  # the file is finished, as SIGTERM asks
         raise
     except BaseException as error:
         print(f"suav-sitl recorder: {type(error).__name__}: {error}", file=sys.stderr)

@@ -125,10 +125,10 @@ def ns(t: float) -> int:
 class Batch:
     """What a batch of queue entries encodes to.
 
-    ``steps``: (t [ns], the pose, fix, energy, shadow, sun, control, wind and body frame
-    transform messages) per step;
-    ``frames``: (t [ns], ``suav_sitl.MavlinkFrame``) per frame; ``shadows``: (t [ns], sun)
-    where the shadow scene is to be redrawn.
+    ``steps``: (log time [ns], the pose, fix, energy, shadow, sun, control, wind and body
+    frame transform messages) per step;
+    ``frames``: (log time [ns], ``suav_sitl.MavlinkFrame``) per frame; ``shadows``: (log
+    time [ns], sun) where the shadow scene is to be redrawn.
     """
 
     steps: list[tuple[int, tuple[bytes, ...]]] = field(default_factory=list)
@@ -141,11 +141,14 @@ class StepEncoder:
     tails, MAVLink heads, the last timestamp field).
 
     ``shadow_update`` [rad]: the shadow scene is redrawn at the first step and whenever
-    the sun's elevation or azimuth has moved this far since.
+    the sun's elevation or azimuth has moved this far since. ``origin``: the log time of
+    t = 0 [ns since the Unix epoch] (``metadata.log_time_origin``); every message is
+    stamped at ``origin + ns(t)``, and the ``suav_sitl`` ones also carry ``t`` [s].
     """
 
-    def __init__(self, scenario: Scenario, shadow_update: float):
+    def __init__(self, scenario: Scenario, shadow_update: float, origin: int = 0):
         self.shadow_update = float(shadow_update)
+        self.origin = int(origin)
         self._frame = LocalFrame(scenario.site.latitude_deg, scenario.site.longitude_deg)
         self._max_bank = float(scenario.aircraft.max_bank)
         self._pose_frame = wire.frame_field(scene.FRAME_ID, "pose")
@@ -157,7 +160,7 @@ class StepEncoder:
         self._shadow_tails[-1] = wire.shadow_tail(-1, "")
         self._mavlink_heads: dict[tuple, bytes] = {}
         self._shadow_sun: tuple[float, float] | None = None  # sun of the last shadow scene
-        self._ts_ns, self._ts_field = -1, b""
+        self._ts_t, self._ts_field = None, b""  # the last frame time [s] and its stamp
 
     def encode(self, entries: list[tuple]) -> Batch:
         """The messages of queue ``entries`` (see :data:`STEP`), in order."""
@@ -165,7 +168,8 @@ class StepEncoder:
         fixes = iter(self._fixes([e for e in entries if e[0] is STEP]))
         heads = self._mavlink_heads
         short = wire.SHORT_DATA_FIELDS
-        last_t, t_ns, ts_field = None, self._ts_ns, self._ts_field
+        last_t, ts_t, ts_field, t_ns = None, self._ts_t, self._ts_field, 0
+        origin = self.origin
         append = batch.frames.append
         for entry in entries:
             if entry[0] is STEP:
@@ -190,13 +194,13 @@ class StepEncoder:
                 head = heads.get(key) or self._mavlink_head(data, *key)
             if t != last_t:  # the frames of one step share their timestamp
                 last_t = t
-                stamp = int(round(t * 1e9))
-                if stamp != t_ns:
-                    t_ns, ts_field = stamp, wire.timestamp_field(stamp)
+                t_ns = origin + int(round(t * 1e9))
+                if t != ts_t:
+                    ts_t, ts_field = t, wire.stamp_fields(t, wire.timestamp_body(t_ns))
             n = len(data)
             size = short[n] if n < 128 else wire.data_field_size(n)
             append((t_ns, head + size + data + ts_field))
-        self._ts_ns, self._ts_field = t_ns, ts_field
+        self._ts_t, self._ts_field = ts_t, ts_field
         return batch
 
     def _fixes(self, steps: list[tuple]) -> list[tuple[float, float, float]]:
@@ -222,7 +226,8 @@ class StepEncoder:
         return fixes
 
     def _step(self, batch, record, bank_command, bank_limit, latitude, longitude, altitude):
-        t_ns = ns(record["t"])
+        t = float(record["t"])
+        t_ns = self.origin + ns(t)
         x, y, z = float(record["x"]), float(record["y"]), float(record["z"])
         heading, bank = float(record["heading"]), float(record["bank"])
         command = bank if bank_command is None else float(bank_command)
@@ -235,15 +240,16 @@ class StepEncoder:
         if tail is None:
             tail = self._shadow_tails[caster] = wire.shadow_tail(caster, "")
         ts = wire.timestamp_body(t_ns)
+        stamp = wire.stamp_fields(t, ts)
         attitude = (cy * sr, sy * sr, sy * cr, cy * cr)  # yaw about z, then roll about x
         messages = (
             wire.pose_in_frame(ts, self._pose_frame, y, x, z, *attitude),
             wire.location_fix(ts, self._fix_frame, latitude, longitude, altitude, self._fix_color),
-            wire.energy(ts, *_energy_values(record)),
-            wire.shadow(ts, bool(record["shadow"]), tail),
-            wire.sun(ts, *_sun_values(record)),
-            wire.control(ts, command, bank, heading, limit),
-            wire.wind(ts, *wind_message_values(record)),
+            wire.energy(stamp, *_energy_values(record)),
+            wire.shadow(stamp, bool(record["shadow"]), tail),
+            wire.sun(stamp, *_sun_values(record)),
+            wire.control(stamp, command, bank, heading, limit),
+            wire.wind(stamp, *wind_message_values(record)),
             frame_transform(ts, y, x, z, *attitude),
         )
         batch.steps.append((t_ns, messages))

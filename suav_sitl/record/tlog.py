@@ -19,24 +19,11 @@ import struct
 import time
 from pathlib import Path
 
-from suav_sitl.scenario import Scenario
+from suav_sitl.record.metadata import departure_utc
+
+__all__ = ["TlogWriter", "departure_utc", "export_tlog", "unix_us"]
 
 _STAMP = struct.Struct(">Q")
-
-
-def departure_utc(scenario: Scenario) -> dt.datetime:
-    """The flight's departure as an aware UTC datetime.
-
-    A ``spa`` scenario's departure is civil time in its timezone; a ``paper`` scenario's is
-    local solar time, taken as mean solar time: UTC = t_solar - longitude / (15 deg/h) (the
-    equation of time, at most about 16 min, is left out).
-    """
-    site = scenario.site
-    when = site.departure
-    if when.tzinfo is not None:
-        return when.astimezone(dt.UTC)
-    offset = dt.timedelta(hours=site.longitude_deg / 15.0)
-    return (when - offset).replace(tzinfo=dt.UTC)
 
 
 def unix_us(when: dt.datetime) -> int:

@@ -3,7 +3,8 @@
 Building a protobuf object and serialising it costs 1.5-3 us per message in Python; the
 vehicle writes seven of them per step. These encoders write the same messages straight to the
 wire format: every field is written, even at its default value, and the variable-length
-fields (the timestamp, strings, bytes, negative integers) come after the fixed ones. Both
+fields (the timestamp, strings, bytes, negative integers) come after the fixed ones (in
+the ``suav_sitl`` messages, ``t`` with the timestamp, last). Both
 are valid protobuf, which allows fields in any order; decoding gives exactly the message
 the protobuf classes would build (the tests hold each encoder against them). The field
 numbers are taken from the descriptors, not typed in.
@@ -61,10 +62,20 @@ def timestamp_body(t_ns: int) -> bytes:
     return b"\x08" + varint(seconds) + b"\x10" + varint(nanos)
 
 
-def timestamp_field(t_ns: int) -> bytes:
-    """The ``timestamp`` field (number 1) of the ``suav_sitl`` messages, tag and length."""
-    body = timestamp_body(t_ns)
-    return bytes([0x0A, len(body)]) + body
+_TS = 0x0A  # field 1 (timestamp), length-delimited, in every suav_sitl message
+_T = 0x11  # field 2 (t), fixed64, in every suav_sitl message
+_T_STRUCT = struct.Struct("<Bd")
+
+
+def stamp_t(t: float) -> bytes:
+    """The ``t`` field of a ``suav_sitl`` message [s since departure], tag and all."""
+    return _T_STRUCT.pack(_T, t)
+
+
+def stamp_fields(t: float, ts: bytes) -> bytes:
+    """The ``timestamp`` and ``t`` fields of a ``suav_sitl`` message, tags and all: ``ts``
+    from :func:`timestamp_body` (the message's UTC time), ``t`` since departure [s]."""
+    return _T_STRUCT.pack(_T, t) + bytes([_TS, len(ts)]) + ts
 
 
 def _doubles(descriptor, paths: list[str]) -> tuple[struct.Struct, tuple[int, ...]]:
@@ -161,43 +172,38 @@ _WIND_STRUCT, _WIND_TAGS = _doubles(
     schemas.Wind.DESCRIPTOR,
     [name for name, _, _ in schemas.MESSAGES["Wind"]],
 )
-_TS = 0x0A  # field 1, length-delimited, in every suav_sitl message
 assert _tag(schemas.Energy.DESCRIPTOR, "timestamp", _LENGTH) == _TS
+assert _tag(schemas.Energy.DESCRIPTOR, schemas.T_FIELD, _FIXED64) == _T
 
 
-def energy(ts: bytes, e, p_in, p_out, beam, diffuse, reflected) -> bytes:
-    """``suav_sitl.Energy``."""
+def energy(stamp: bytes, e, p_in, p_out, beam, diffuse, reflected) -> bytes:
+    """``suav_sitl.Energy``; ``stamp`` from :func:`stamp_fields`, as for every
+    ``suav_sitl`` message below."""
     t = _ENERGY_TAGS
     return (
         _ENERGY_STRUCT.pack(
             t[0], e, t[1], p_in, t[2], p_out, t[3], beam, t[4], diffuse, t[5], reflected
         )
-        + bytes([_TS, len(ts)])
-        + ts
+        + stamp
     )
 
 
-def sun(ts: bytes, elevation, azimuth, cos_incidence) -> bytes:
+def sun(stamp: bytes, elevation, azimuth, cos_incidence) -> bytes:
     """``suav_sitl.Sun``."""
     t = _SUN_TAGS
-    return (
-        _SUN_STRUCT.pack(t[0], elevation, t[1], azimuth, t[2], cos_incidence)
-        + bytes([_TS, len(ts)])
-        + ts
-    )
+    return _SUN_STRUCT.pack(t[0], elevation, t[1], azimuth, t[2], cos_incidence) + stamp
 
 
-def control(ts: bytes, bank_command, bank, heading, bank_limit) -> bytes:
+def control(stamp: bytes, bank_command, bank, heading, bank_limit) -> bytes:
     """``suav_sitl.Control``."""
     t = _CONTROL_TAGS
     return (
         _CONTROL_STRUCT.pack(t[0], bank_command, t[1], bank, t[2], heading, t[3], bank_limit)
-        + bytes([_TS, len(ts)])
-        + ts
+        + stamp
     )
 
 
-def wind(ts: bytes, north, east, up, turb_u, turb_v, turb_w, speed, from_direction) -> bytes:
+def wind(stamp: bytes, north, east, up, turb_u, turb_v, turb_w, speed, from_direction) -> bytes:
     """``suav_sitl.Wind`` [m/s, rad]."""
     t = _WIND_TAGS
     return (
@@ -219,8 +225,7 @@ def wind(ts: bytes, north, east, up, turb_u, turb_v, turb_w, speed, from_directi
             t[7],
             from_direction,
         )
-        + bytes([_TS, len(ts)])
-        + ts
+        + stamp
     )
 
 
@@ -236,9 +241,9 @@ def shadow_tail(caster: int, caster_name: str) -> bytes:
     return bytes([_CASTER]) + varint(caster) + length_field(_CASTER_NAME, caster_name.encode())
 
 
-def shadow(ts: bytes, in_shadow: bool, tail: bytes) -> bytes:
+def shadow(stamp: bytes, in_shadow: bool, tail: bytes) -> bytes:
     """``suav_sitl.Shadow``; ``tail`` from :func:`shadow_tail`."""
-    return bytes([_IN_SHADOW, 1 if in_shadow else 0]) + tail + bytes([_TS, len(ts)]) + ts
+    return bytes([_IN_SHADOW, 1 if in_shadow else 0]) + tail + stamp
 
 
 # --- suav_sitl.MavlinkFrame -------------------------------------------------------------------
@@ -274,12 +279,12 @@ def data_field_size(n: int) -> bytes:
     return bytes([_DATA]) + varint(n)
 
 
-def mavlink_frame(ts_field: bytes, head: bytes, data: bytes) -> bytes:
-    """``suav_sitl.MavlinkFrame``; ``head`` from :func:`mavlink_head`, ``ts_field`` from
-    :func:`timestamp_field`."""
+def mavlink_frame(stamp: bytes, head: bytes, data: bytes) -> bytes:
+    """``suav_sitl.MavlinkFrame``; ``head`` from :func:`mavlink_head`, ``stamp`` from
+    :func:`stamp_fields`."""
     n = len(data)
     size = SHORT_DATA_FIELDS[n] if n < 128 else data_field_size(n)
-    return head + size + data + ts_field
+    return head + size + data + stamp
 
 
 def mavlink_header(data: bytes) -> tuple[int, int, int]:

@@ -24,12 +24,18 @@ carries is said there, by ``Field.log``; the scene channels are drawn as
 :mod:`suav_sitl.record.scene` describes (:mod:`suav_sitl.record.scene_messages`).
 
 Metadata records: ``recording`` (format, source, frame, time base, departure), ``scenario``
-(the TOML text and its file), ``plan`` (method, objective, seed, parameters, cost, ...) and
-``versions`` (package versions); see :mod:`suav_sitl.record.metadata`.
+(the TOML text and its file), ``plan`` (method, objective, seed, parameters, cost, ...),
+``versions`` (package versions) and, written by ``close``, ``status`` (``completed``, or
+``aborted`` with the reason: an exception or a signal ended the run); see
+:mod:`suav_sitl.record.metadata`.
 
 Time: every message's ``log_time`` and ``publish_time``, and the ``timestamp`` inside it, is
-the simulation time t since departure, in nanoseconds (so the file's times start near the
-Unix epoch; ``rerun mcap convert --timeline-type duration`` shows them as durations).
+the flight's real time: the departure in UTC plus the simulation time t since departure, in
+nanoseconds since the Unix epoch (``metadata.log_time_origin``; the ``recording`` record
+holds the origin as ``log_time_origin``). Every ``suav_sitl`` message also carries t itself,
+in seconds, as its field ``t``; the reader takes ``t`` from there, and from the log time less
+the origin on the Foxglove channels. Logs written before this were stamped at t alone (from
+1970) and read the same.
 
 Speed: ``record_step`` and ``record_mavlink`` only queue their arguments; every 32 steps
 (and at every flush) the queue is encoded in one warm batch: the geodetic fixes of its steps
@@ -43,7 +49,8 @@ writer emits is in the kernel at once and survives SIGKILL. The queue is encoded
 chunk in progress closed when it holds ``chunk_size`` bytes or ``flush_interval`` seconds of
 wall clock have passed, whichever is first, so a killed realtime flight loses at most about
 a second. Ctrl-C and SIGTERM raise an exception at the next safe point (never inside a
-half-written message), and the context manager then writes the index and footer.
+half-written message), and the context manager then marks the run aborted and writes the
+index and footer.
 """
 
 from __future__ import annotations
@@ -72,15 +79,17 @@ from suav_sitl.flight_record import (
     TOPIC_SUN,
     TOPIC_WIND,
 )
-from suav_sitl.record import scene, scene_messages, schemas
+from suav_sitl.record import scene, scene_messages, schemas, wire
 from suav_sitl.record.mcapio import ChunkedWriter, DirectFile
 from suav_sitl.record.metadata import (
     LOG_FORMAT,
     LOG_VERSION,
+    log_time_origin,
     package_versions,
     plan_metadata,
     recording_metadata,
     scenario_metadata,
+    status_metadata,
 )
 from suav_sitl.record.recorder import DIRECTIONS, DOWNLINK, UPLINK, RecorderBase
 from suav_sitl.record.steps import FRAME, STEP, StepEncoder, ns
@@ -209,7 +218,9 @@ class FlightRecorder(RecorderBase):
         self._previous_handlers: dict[int, Any] = {}
         self.step_count = 0
         self.mavlink_count = 0
-        self._encoder = StepEncoder(scenario, shadow_update)
+        #: The log time of t = 0, the departure in UTC [ns since the Unix epoch].
+        self.log_time_origin = log_time_origin(scenario)
+        self._encoder = StepEncoder(scenario, shadow_update, self.log_time_origin)
         self._queue: deque = deque()  # steps and frames not yet encoded (see record_step)
         self._queued_steps = 0
         self._step_channels: tuple[int, ...] | None = None
@@ -236,15 +247,19 @@ class FlightRecorder(RecorderBase):
     # Closing, flushing and the safe points
 
     def close(self) -> None:
-        """Write the summary, index and footer, and close the file. Safe to call twice."""
+        """Write the ``status`` record (``aborted`` on an exception's way out, or after
+        :meth:`mark_aborted`; else ``completed``), the summary, index and footer, and close
+        the file. Safe to call twice."""
         with self._lock:
             if self._closed:
                 return
+            reason = self._closing_reason()
             try:
                 self._drain()
             finally:
                 self._closed = True
             try:
+                self._writer.add_metadata("status", status_metadata(reason))
                 self._writer.finish()
             finally:
                 self._file.close()
@@ -315,6 +330,10 @@ class FlightRecorder(RecorderBase):
             self._sequence[channel] = 0
         return channel
 
+    def _log_time(self, t: float) -> int:
+        """The log time [ns since the Unix epoch] of simulation time ``t`` [s]."""
+        return self.log_time_origin + ns(t)
+
     def _write(self, topic: str, message, t_ns: int) -> None:
         channel = self._channel(topic, type(message))
         self._add(channel, message.SerializeToString(), t_ns)
@@ -325,10 +344,13 @@ class FlightRecorder(RecorderBase):
         self._writer.add_message(channel, t_ns, data, t_ns, sequence)
 
     def write_message(self, topic: str, message, t: float) -> None:
-        """Write any protobuf message on a topic of your own, at simulation time ``t`` [s]."""
+        """Write any protobuf message on a topic of your own, at simulation time ``t`` [s]
+        (a ``suav_sitl`` message's field ``t`` is set to it, in the file only)."""
+        name = message.DESCRIPTOR.full_name
+        data = _with_t(name, message.SerializeToString(), t)
         self._enter_write()
         try:
-            self._write(topic, message, ns(t))
+            self._add(self._channel(topic, type(message)), data, self._log_time(t))
         finally:
             self._leave_write()
 
@@ -337,9 +359,10 @@ class FlightRecorder(RecorderBase):
     ) -> None:
         """Write an already serialised protobuf message of type ``schema_name`` on ``topic``;
         ``schema_data`` is its ``FileDescriptorSet``, used when the topic is new."""
+        data = _with_t(schema_name, data, t)
         self._enter_write()
         try:
-            self._add(self._channel(topic, schema_name, schema_data), data, ns(t))
+            self._add(self._channel(topic, schema_name, schema_data), data, self._log_time(t))
         finally:
             self._leave_write()
 
@@ -357,15 +380,20 @@ class FlightRecorder(RecorderBase):
     def event(self, t: float, text: str, level: str = "info", name: str = "suav-sitl") -> None:
         """A line for the event log (``foxglove.Log``): mode changes, mission upload, ..."""
         message = Log(level=_LEVELS.get(level.lower(), Log.UNKNOWN), message=str(text), name=name)
-        message.timestamp.FromNanoseconds(ns(t))
+        message.timestamp.FromNanoseconds(self._log_time(t))
         self.write_message(TOPIC_EVENTS, message, t)
 
     def record_plan(self, plan, t: float = 0.0) -> None:
         """The planned path (``/plan/path``, ``/plan/scene``) and the ``plan`` metadata."""
-        t_ns = ns(t)
+        t_ns = self._log_time(t)
+        path = scene_messages.planned_path(plan, t_ns)
         self._enter_write()
         try:
-            self._write(TOPIC_PLAN, scene_messages.planned_path(plan, t_ns), t_ns)
+            self._add(
+                self._channel(TOPIC_PLAN, schemas.PlannedPath),
+                _with_t(path.DESCRIPTOR.full_name, path.SerializeToString(), t),
+                t_ns,
+            )
             self._write(
                 TOPIC_PLAN_SCENE, scene_messages.planned_path_update(plan.samples, t_ns), t_ns
             )
@@ -376,7 +404,7 @@ class FlightRecorder(RecorderBase):
     def record_buildings(self, t: float = 0.0) -> None:
         """The scenario's buildings as superquadric meshes on ``/scene/buildings``."""
         self.write_message(
-            TOPIC_BUILDINGS, scene_messages.buildings_update(self.scenario, ns(t)), t
+            TOPIC_BUILDINGS, scene_messages.buildings_update(self.scenario, self._log_time(t)), t
         )
 
     # ----------------------------------------------------------------------------------------
@@ -472,6 +500,16 @@ class FlightRecorder(RecorderBase):
             self._sequence[channel] = self._writer.add_messages(
                 channel, batch.frames, self._sequence[channel]
             )
+
+
+#: The ``suav_sitl`` messages, whose field ``t`` (number 2) the recorder sets.
+_OWN_MESSAGES = frozenset(f"{schemas.PACKAGE}.{name}" for name in schemas.MESSAGES)
+
+
+def _with_t(schema_name: str, data: bytes, t: float) -> bytes:
+    """A serialised message with its field ``t`` set to ``t`` [s] if it is a ``suav_sitl``
+    message: protobuf reads the last of a repeated scalar field, so it is appended."""
+    return data + wire.stamp_t(t) if schema_name in _OWN_MESSAGES else data
 
 
 def record_plan(plan, path: str | Path, *, scenario: Scenario | None = None) -> Path:
