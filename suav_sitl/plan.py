@@ -154,7 +154,12 @@ class Plan:
         if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
             raise UserError(f"{path}: not a suav-sitl plan file")
         check_nesting(data, path)
-        return cls(**_read_fields(Reader(data, path)))
+        reader = Reader(data, path)
+        if "version" in data and reader.integer("version", minimum=1) != PLAN_VERSION:
+            reader.fail(f"must be {PLAN_VERSION} (a plan file this version can read)", "version")
+        plan = cls(**_read_fields(reader))
+        _check_summaries(plan, reader)
+        return plan
 
 
 def _read_fields(plan: Reader) -> dict:
@@ -180,6 +185,23 @@ def _read_fields(plan: Reader) -> dict:
         "max_iter": plan.integer("max_iter", minimum=0),
         "extra": plan.table("extra", {}).data,
     }
+
+
+#: The summaries a plan file states besides its samples, which must agree with them.
+_SUMMARIES = ("flight_time", "energy_total", "energy_min", "shadow_time")
+
+
+def _check_summaries(plan: Plan, reader: Reader) -> None:
+    """Refuse a file whose stated flight time, final or lowest energy or shadow time
+    disagrees with its own samples (each is recomputed from them, so a disagreement is a
+    damaged or edited file)."""
+    for key in _SUMMARIES:
+        if not reader.has(key):
+            continue  # a file from before the summary was written
+        stated = _read_json_number(reader, key, reader.raw(key))
+        actual = getattr(plan, key)
+        if not math.isclose(stated, actual, rel_tol=1e-9, abs_tol=1e-9):
+            reader.fail(f"is {stated!r}, but the samples give {actual!r}", key)
 
 
 def _read_param(entry: Reader) -> tuple:
@@ -245,7 +267,7 @@ def _sample_array(samples: Reader, f: flight_record.Field, values: list) -> np.n
         return np.asarray(values, dtype=int)
     array = np.asarray(values, dtype=float)
     limit = _SAMPLE_LIMITS.get(f.name, math.inf)
-    bad = np.flatnonzero(~(np.abs(array) <= limit))
+    bad = np.flatnonzero(~(np.isfinite(array) & (np.abs(array) <= limit)))
     if bad.size:
         i = int(bad[0])
         problem = f"must be finite, got {array[i]}"

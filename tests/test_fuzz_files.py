@@ -22,6 +22,7 @@ from fuzz_cases import (
     mcap_mutator,
     mutate_json,
     mutate_toml,
+    read_originals,
 )
 
 from suav_sitl.scenario import default_scenario_text
@@ -58,14 +59,19 @@ def logs(tmp_path_factory):
     return make_logs(tmp_path_factory.mktemp("logs"))
 
 
-def test_mcap_mutations(logs, tmp_path):
-    _assert_clean(fuzz("mcap", 30, 5, mcap_mutator(logs), check_mcap, tmp_path))
+@pytest.fixture(scope="module")
+def originals(logs, tmp_path_factory):
+    return read_originals(logs, tmp_path_factory.mktemp("originals"))
 
 
-def test_mcap_mutations_through_the_viewer(logs, tmp_path):
-    tally = fuzz(
-        "mcap", 4, 6, mcap_mutator(logs), lambda p: check_mcap(p, ("view",)), tmp_path / "v"
-    )
+def test_mcap_mutations(logs, originals, tmp_path):
+    check = lambda p: check_mcap(p, originals)  # noqa: E731
+    _assert_clean(fuzz("mcap", 30, 5, mcap_mutator(logs), check, tmp_path))
+
+
+def test_mcap_mutations_through_the_viewer(logs, originals, tmp_path):
+    check = lambda p: check_mcap(p, originals, ("view",))  # noqa: E731
+    tally = fuzz("mcap", 4, 6, mcap_mutator(logs), check, tmp_path / "v")
     assert not tally.failures, "\n".join(tally.failures)
 
 
@@ -243,3 +249,114 @@ def test_degenerate_buildings_are_refused(old, new, message):
     assert old in text
     with pytest.raises(ScenarioError, match=message):
         parse_scenario(text.replace(old, new, 1))
+
+
+# -- silent acceptances found by judging every accepted mutation (tools/fuzz.py) ----------------
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d["samples"]["reflected"].__setitem__(3, float("inf")), "reflected\\[3\\]"),
+        (lambda d: d["samples"]["energy"].__setitem__(3, -1e308), "energy_min: is 20.0, but"),
+        (lambda d: d.update(flight_time=1.0), "flight_time: is 1.0, but the samples give 59.6"),
+        (lambda d: d.update(shadow_time=float("nan")), "shadow_time: is nan"),
+        (lambda d: d.update(version=2), "version: must be 1"),
+    ],
+)
+def test_a_plan_file_that_contradicts_itself_is_refused(change, message):
+    """A plan's samples must be finite, and its stated summaries agree with its samples."""
+    from suav_sitl.errors import UserError
+    from suav_sitl.plan import Plan
+
+    with pytest.raises(UserError, match=message):
+        Plan.from_text(_plan_with(change), "plan.json")
+
+
+@pytest.mark.parametrize(
+    ("column", "value"),
+    [("energy_total", float("nan")), ("package_version", True), ("method", 3)],
+)
+def test_a_cell_with_a_value_of_the_wrong_kind_is_planned_again(tmp_path, column, value):
+    import json
+
+    from suav_sitl.sweep import ResultStore
+
+    out = make_sweep(tmp_path / "s")
+    cell = sorted((out / "cells").glob("*.json"))[0]
+    record = json.loads(cell.read_text())
+    record["row"][column] = value
+    cell.write_text(json.dumps(record))
+    assert cell.stem not in ResultStore(out).done_keys()
+
+
+def test_a_log_whose_metadata_was_changed_is_flagged_by_the_data_crc(logs, tmp_path):
+    """Outside the chunks (which have their own CRC) a log's records are guarded by the data
+    section's CRC: a changed byte there is read, but not called complete."""
+    from fuzz_cases import run_cli
+
+    from suav_sitl.record import read_log
+
+    data = bytearray(logs["zstd"])
+    spot = data.index(b"beijing-block")
+    data[spot] ^= 0x20  # "Beijing-block": a valid but different scenario name
+    path = tmp_path / "renamed.mcap"
+    path.write_bytes(bytes(data))
+    log = read_log(path)
+    assert not log.complete and "fails its CRC" in log.problem
+    assert log.metadata["scenario"]["name"] == "Beijing-block"  # what it holds, flagged
+    rc, _, trace = run_cli(["log", "info", str(path)])
+    assert rc == 0 and not trace
+
+
+def test_the_judges_find_a_wrong_result_wrong(tmp_path, logs, monkeypatch):
+    """Each judge fails a reader that returns something other than the file holds where no
+    mutation was (so that 'accepted and correct' can fail)."""
+    import dataclasses
+
+    from fuzz_cases import (
+        WRONG,
+        judge_mcap,
+        judge_plan,
+        judge_scenario,
+        judge_spec,
+        read_originals,
+    )
+
+    from suav_sitl import scenario as scenario_module
+    from suav_sitl.plan import Plan
+    from suav_sitl.record.sample_flight import fly_and_record
+    from suav_sitl.scenario import default_scenario_text, load_scenario
+    from suav_sitl.sweep.spec import parse_spec
+
+    text = FIXTURE_PLAN.read_text()
+    plan = tmp_path / "plan.json"
+    plan.write_text(text)
+    assert judge_plan(plan, text) is None
+    load = Plan.load
+    with monkeypatch.context() as patch:
+        patch.setattr(Plan, "load", lambda path: dataclasses.replace(load(path), method="pso"))
+        assert judge_plan(plan, text).startswith(WRONG)  # method changed, untouched
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(default_scenario_text())
+    assert judge_scenario(scenario, default_scenario_text()) is None
+
+    def other_sky(path):
+        loaded = load_scenario(path)
+        return loaded.with_changes(sky=dataclasses.replace(loaded.sky, albedo=0.3))
+
+    with monkeypatch.context() as patch:
+        patch.setattr(scenario_module, "load_scenario", other_sky)
+        assert judge_scenario(scenario, default_scenario_text()).startswith(WRONG)
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(BASE_SPEC)
+    assert judge_spec(spec_file, parse_spec(BASE_SPEC)) is None
+    changed = parse_spec(BASE_SPEC.replace('methods = ["iwoa", "pso"]', 'methods = ["pso"]'))
+    assert judge_spec(spec_file, changed).startswith(WRONG)
+    zstd, raw = read_originals(logs, tmp_path)
+    assert judge_mcap(zstd.path, [zstd]) is None
+    assert judge_mcap(zstd.path, [raw]) is None  # the same records, compressed or not
+    fewer = tmp_path / "fewer.mcap"
+    base = Plan.load(FIXTURE_PLAN)
+    fly_and_record(fewer, base.scenario, base.samples["bank"][:-10], plan=base)
+    assert judge_mcap(fewer, [zstd]).startswith(WRONG)

@@ -4,7 +4,8 @@
 
 Files: N mutations (default 2,000) of each kind (MCAP log, plan JSON, scenario TOML, sweep
 spec, sweep cell), made and judged by ``tests/fuzz_cases.py``: each must end in exit status 2
-with one line and nothing left behind, or in a correct result. A run that takes longer than
+with one line and nothing left behind, or in a result that its kind's judge finds correct
+(an accepted but wrong result is a silent acceptance). A run that takes longer than
 ``HANG_SECONDS`` counts as a hang.
 
 Frames: N MAVLink datagrams (default 100,000) sent to a SITL vehicle on loopback: a third
@@ -68,20 +69,19 @@ def fuzz_files(kind: str, count: int, seed: int, folder: Path) -> fc.Tally:
     if kind == "cell":
         return fc.fuzz_cells(count, seed, fc.make_sweep(folder / "base"), folder)
     logs = fc.make_logs(folder)
+    originals = fc.read_originals(logs, folder)
     viewed = max(count // 20, 1)  # the viewer takes a second a file: one mutation in 20
-    tally = fc.fuzz(kind, count - viewed, seed, fc.mcap_mutator(logs), fc.check_mcap, folder)
+    check = _timed(lambda p: fc.check_mcap(p, originals))
+    tally = fc.fuzz(kind, count - viewed, seed, fc.mcap_mutator(logs), check, folder)
     views = fc.fuzz(
         kind,
         viewed,
         seed + 1,
         fc.mcap_mutator(logs),
-        lambda p: fc.check_mcap(p, ("info", "view")),
+        _timed(lambda p: fc.check_mcap(p, originals, ("info", "view"))),
         folder / "view",
     )
-    tally.runs += views.runs
-    tally.refused += views.refused
-    tally.accepted += views.accepted
-    tally.failures += views.failures
+    tally.merge(views)
     return tally
 
 
@@ -179,14 +179,21 @@ def write_report(path: Path, tallies: list[fc.Tally], frames: dict | None, args)
         f"`python tools/fuzz.py --files {args.files} --frames {args.frames} --seed {args.seed}`",
         "",
         "Files: every mutation must end in exit status 2 with one line and no output left",
-        "behind (refused), or a correct result (accepted). A failure is a traceback, another",
-        f"exit status, a multi-line error, a leftover file or a run over {HANG_SECONDS:g} s.",
+        "behind (refused), or a result (accepted). Every accepted result is judged by a",
+        "criterion of its kind that does not trust the reader (`judge_*` in",
+        "`tests/fuzz_cases.py`): what was read equals the original file's content except",
+        "where the mutation changed the file, and holds there what the mutated file says (a",
+        "log may instead be flagged as damaged or incomplete). An accepted result that fails",
+        "it is a silent acceptance (accepted but wrong). A failure is that, a traceback,",
+        "another exit status, a multi-line error, a leftover file or a run over "
+        f"{HANG_SECONDS:g} s.",
         "",
-        "| kind | mutations | refused | accepted | failures |",
-        "|---|---:|---:|---:|---:|",
+        "| kind | mutations | refused | accepted and correct | accepted but wrong | failures |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
     lines += [
-        f"| {t.kind} | {t.runs} | {t.refused} | {t.accepted} | {len(t.failures)} |" for t in tallies
+        f"| {t.kind} | {t.runs} | {t.refused} | {t.accepted} | {t.wrong} | {len(t.failures)} |"
+        for t in tallies
     ]
     for t in tallies:
         lines += [f"- {failure}" for failure in t.failures[:20]]
@@ -220,7 +227,8 @@ def main(argv: list[str] | None = None) -> int:
             tallies.append(tally)
             print(
                 f"{kind}: {tally.runs} mutations, {tally.refused} refused, {tally.accepted} "
-                f"accepted, {len(tally.failures)} failures ({time.monotonic() - started:.0f} s)"
+                f"accepted and correct, {tally.wrong} accepted but wrong, "
+                f"{len(tally.failures)} failures ({time.monotonic() - started:.0f} s)"
             )
             for failure in tally.failures[:5]:
                 print(f"  {failure}")

@@ -12,7 +12,8 @@ own record classes, and the tests read the files back with ``mcap``'s readers an
 ``rerun mcap``.
 
 For logs that must survive SIGKILL, schema, channel and metadata records go to the file at
-once (outside chunks), and each chunk is written with a single ``write``.
+once (outside chunks), and each chunk is written with a single ``write``. The DataEnd record
+holds the CRC-32 of the whole data section (magic included), as ``mcap`` writes it.
 """
 
 from __future__ import annotations
@@ -115,6 +116,7 @@ class ChunkedWriter:
         self._message_end = 0
         self._metadata_count = 0
         self._finished = False
+        self._data_crc = 0  # CRC-32 of everything written before DataEnd
 
     # Records written at once, outside chunks ------------------------------------------------
 
@@ -124,11 +126,16 @@ class ChunkedWriter:
             record.write(builder)
         data = builder.end()
         offset = self._stream.tell()
-        self._stream.write(data)
+        self._emit(data)
         return offset, len(data)
 
+    def _emit(self, data: bytes) -> None:
+        """Write data-section bytes, and add them to the data section's CRC."""
+        self._data_crc = zlib.crc32(data, self._data_crc)
+        self._stream.write(data)
+
     def start(self, profile: str = "", library: str = "") -> None:
-        self._stream.write(MAGIC)
+        self._emit(MAGIC)
         self._write_records(Header(profile=profile, library=library))
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -277,7 +284,7 @@ class ChunkedWriter:
             length += len(head) + len(body)
         # One write for the chunk and its indexes: a kill leaves either all of it or a tail
         # that the reader recognises as incomplete.
-        self._stream.write(b"".join(parts))
+        self._emit(b"".join(parts))
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=self._chunk_start,
@@ -310,7 +317,9 @@ class ChunkedWriter:
             return
         self._finished = True
         self.flush()
-        self._write_records(DataEnd(data_section_crc=0))
+        # The data section's CRC guards what the chunks' own CRCs do not: the schema,
+        # channel and metadata records between them.
+        self._write_records(DataEnd(data_section_crc=self._data_crc))
         summary_start = self._stream.tell()
         builder = RecordBuilder()
         offsets: list[SummaryOffset] = []

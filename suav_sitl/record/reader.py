@@ -350,7 +350,9 @@ class _Records:
 
     Yields schema, channel, metadata and footer records (``mcap.records`` objects) and, for
     every message, a tuple (channel id, log time, data). Chunks are opened here, with their
-    CRC checked; message index and summary records are skipped. Only the reading of records
+    CRC checked; so is the data section's CRC, where the DataEnd record gives one (a file
+    that fails it is read, but not called complete); message index and summary records are
+    skipped. Only the reading of records
     is guarded: a failure while decoding a message that was read whole propagates.
     """
 
@@ -359,6 +361,7 @@ class _Records:
         self.problem = ""
         self.bad_magic = False
         self.closed = False  # the footer and the closing magic were read
+        self.damaged = ""  # why a file read to its footer is nevertheless damaged
 
     def __iter__(self) -> Iterator:
         data = memoryview(self.path.read_bytes())
@@ -391,6 +394,10 @@ class _Records:
                     raise UserError(f"{self.path}: byte {position}: a damaged message record")
                 channel, _, log_time, _ = _MESSAGE.unpack_from(data, start)
                 yield channel, log_time, bytes(data[start + _MESSAGE.size : end])
+            elif opcode == Opcode.DATA_END and length >= 4:
+                (crc,) = struct.unpack_from("<I", data, start)
+                if crc and zlib.crc32(data[:position]) != crc:
+                    self.damaged = "the data section fails its CRC (a damaged file)"
             elif opcode in _PARSED:
                 record = self._parsed(opcode, data[start:end], position)
                 yield record
@@ -601,8 +608,8 @@ def read_log(path: str | Path) -> FlightLog:
                 _check_status(path, metadata["status"])
     if records.bad_magic:
         raise UserError(f"{path}: not an MCAP file")
-    complete = records.closed
-    problem = "" if complete else records.problem
+    complete = records.closed and not records.damaged
+    problem = "" if complete else records.damaged or records.problem
 
     origin = _log_time_origin(path, metadata)
     out_channels: dict[str, dict[str, np.ndarray]] = {}

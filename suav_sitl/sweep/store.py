@@ -228,7 +228,21 @@ _NUMBER_COLUMNS = (
 )
 _BOOL_COLUMNS = ("feasible", "flown_arrived", "flown_clear", "flown_feasible")
 _INT_COLUMNS = ("seed", "pop_size", "iterations", "nfev")
-_TEXT_COLUMNS = ("infeasible_reason", "cell", "scenario_sha256", "scenario_text")
+_TEXT_COLUMNS = (
+    "infeasible_reason",
+    "cell",
+    "scenario_sha256",
+    "scenario_text",
+    "scenario",
+    "scenario_name",
+    "method",
+    "objective",
+    "worker",
+    "package_version",
+    "finished_at",
+)
+#: The number columns that a planned cell always has finite (a NaN there is damage).
+_FINITE_COLUMNS = ("flight_time", "energy_total", "energy_min", "shadow_time", "wall_time")
 
 
 def _is_number(value) -> bool:
@@ -254,6 +268,8 @@ def _valid_row(row: dict) -> bool:
     for names, check in checks:
         if not all(check(row[name]) for name in names if name in row):
             return False
+    if not all(math.isfinite(row[name]) for name in _FINITE_COLUMNS if name in row):
+        return False
     if not (row["cost"] is None or _is_number(row["cost"])):  # None: an infinite cost
         return False
     digest = hashlib.sha256(row["scenario_text"].encode()).hexdigest()
