@@ -275,7 +275,12 @@ def test_a_plan_file_that_contradicts_itself_is_refused(change, message):
 
 @pytest.mark.parametrize(
     ("column", "value"),
-    [("energy_total", float("nan")), ("package_version", True), ("method", 3)],
+    [
+        ("energy_total", float("nan")),
+        ("package_version", True),
+        ("method", 3),
+        ("cost", float("nan")),
+    ],
 )
 def test_a_cell_with_a_value_of_the_wrong_kind_is_planned_again(tmp_path, column, value):
     import json
@@ -360,3 +365,24 @@ def test_the_judges_find_a_wrong_result_wrong(tmp_path, logs, monkeypatch):
     base = Plan.load(FIXTURE_PLAN)
     fly_and_record(fewer, base.scenario, base.samples["bank"][:-10], plan=base)
     assert judge_mcap(fewer, [zstd]).startswith(WRONG)
+
+
+def test_a_log_with_a_position_beyond_the_limits_is_one_line(tmp_path):
+    """A damaged log whose positions lie beyond any scenario's frame is refused before the
+    checks (their path sampling overflowed on y = 9e156)."""
+    from fuzz_cases import run_cli
+
+    from suav_sitl import dynamics
+    from suav_sitl.record import FlightRecorder
+    from suav_sitl.scenario import default_scenario
+
+    scenario = default_scenario()
+    samples = dynamics.fly_banks(scenario, [0.1] * 20)
+    samples["y"] = samples["y"].copy()
+    samples["y"][5] = 9e156
+    path = tmp_path / "far.mcap"
+    with FlightRecorder(path, scenario) as recorder:
+        recorder.record_samples(samples)
+    for action in ("info", "check"):
+        rc, err, trace = run_cli(["log", action, str(path)])
+        assert not trace and rc == 2 and "step 5: y = 9e+156 m lies beyond" in err

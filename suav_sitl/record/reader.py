@@ -26,6 +26,7 @@ from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Footer, Metadata, Schema
 from mcap_protobuf.decoder import DecoderFactory
 
+from suav_sitl import limits
 from suav_sitl.errors import UserError
 from suav_sitl.flight_record import FIELDS
 from suav_sitl.record import scene
@@ -231,7 +232,21 @@ class FlightLog:
             samples[f.name] = np.asarray(values, dtype=f.dtype)
         samples["bank_command"] = ch[TOPIC_CONTROL]["bank_command"]
         samples["bank_limit"] = ch[TOPIC_CONTROL]["bank_limit"]
+        self._check_positions(samples)
         return samples
+
+    def _check_positions(self, samples: dict[str, np.ndarray]) -> None:
+        """Refuse logged positions that are not finite or lie beyond what a scenario allows
+        (``limits``): a damaged log, which the checks must not take for a flight."""
+        bounds = {"x": limits.MAX_COORDINATE, "y": limits.MAX_COORDINATE, "z": limits.MAX_HEIGHT}
+        for name, bound in bounds.items():
+            bad = np.flatnonzero(~(np.abs(samples[name]) <= bound))
+            if len(bad):
+                k = int(bad[0])
+                raise UserError(
+                    f"{self.path}: step {k}: {name} = {float(samples[name][k])!r} m lies "
+                    f"beyond +-{bound:g} m (a damaged log)"
+                )
 
     def _check_aligned(self, channels=None) -> None:
         """Raise :class:`UserError` when a step channel's times differ from ``/control``'s

@@ -270,7 +270,8 @@ def _valid_row(row: dict) -> bool:
             return False
     if not all(math.isfinite(row[name]) for name in _FINITE_COLUMNS if name in row):
         return False
-    if not (row["cost"] is None or _is_number(row["cost"])):  # None: an infinite cost
+    cost = row["cost"]  # None: an infinite cost (a NaN is never written)
+    if not (cost is None or (_is_number(cost) and math.isfinite(cost))):
         return False
     digest = hashlib.sha256(row["scenario_text"].encode()).hexdigest()
     return digest == row["scenario_sha256"]
