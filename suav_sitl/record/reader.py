@@ -573,9 +573,11 @@ def read_log(path: str | Path) -> FlightLog:
         raise UserError(f"{path}: no such log file")
     with open(path, "rb") as stream:
         head = stream.read(len(MAGIC))
-    if not head or not MAGIC.startswith(head):
+    if not MAGIC.startswith(head):
         raise UserError(f"{path}: not an MCAP file")
-    if len(head) < len(MAGIC):  # a file cut inside its magic: an empty, incomplete log
+    # A file cut inside its magic (or before it: a log being opened, or killed before its
+    # first write) is an empty, incomplete log.
+    if len(head) < len(MAGIC):
         return FlightLog(path, {}, {}, {}, {}, complete=False, problem="the file ends early")
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
