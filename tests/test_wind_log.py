@@ -90,9 +90,10 @@ def test_replay_replays_the_logged_wind(windy):
 
 
 def test_a_log_without_wind_reads_as_still_air():
-    log = read_log(EXAMPLE_LOG)
-    if "/wind" in log.channels:
-        pytest.skip("the example log was recorded with a /wind channel")
+    """A log from before the ``/wind`` channel existed: the example log without it."""
+    recorded = read_log(EXAMPLE_LOG)
+    channels = {topic: c for topic, c in recorded.channels.items() if topic != "/wind"}
+    log = dataclasses.replace(recorded, channels=channels)
     samples = log.samples
     assert log.step_count == len(log.channels["/control"]["t"])
     for name in WIND_NAMES:

@@ -200,7 +200,7 @@ class FlightLog:
         """The flown flight record (``suav_sitl.flight_record``, each field from the channel
         its ``Field.log`` names), plus ``bank_command`` and ``bank_limit`` (see ``schemas``).
 
-        In the project's local frame (x north, y east, z up); t is the channels' log time.
+        In the project's local frame (x north, y east, z up); t is the time from departure [s].
         A step cut short by a truncated file is dropped.
         """
         n = self.step_count
