@@ -9,6 +9,7 @@ kills it when this process dies (PR_SET_PDEATHSIG), and it stops when its parent
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import signal
@@ -371,14 +372,17 @@ def run(args: argparse.Namespace) -> int:
             _connect(ground, child, stop)
             result = ground.fly(plan, speed, guidance=args.guidance)
     finally:
-        if ground is not None:
-            ground.close()
-        if child is not None:
-            stop_child(child)
-        if recorder is not None:
-            recorder.close()
-        if tlog is not None:
-            tlog.close()
+        # Unwound last in, first out, each step even if one before it raised: the link, the
+        # child, then the log (marked aborted on an exception's way out) and the tlog.
+        with contextlib.ExitStack() as cleanup:
+            if tlog is not None:
+                cleanup.callback(tlog.close)
+            if recorder is not None:
+                cleanup.callback(recorder.close)
+            if child is not None:
+                cleanup.callback(stop_child, child)
+            if ground is not None:
+                cleanup.callback(ground.close)
     steps = result.steps_sent
     print(
         f"flew {steps} steps of dT {plan.scenario.flight.dt:g} s in {result.wall_time:.2f} s "

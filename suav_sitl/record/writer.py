@@ -253,17 +253,19 @@ class FlightRecorder(RecorderBase):
         with self._lock:
             if self._closed:
                 return
-            reason = self._closing_reason()
             try:
                 self._drain()
             finally:
+                # Even when the drain failed (then its error is the reason): the status,
+                # the footer and the file's close are still due.
                 self._closed = True
-            try:
-                self._writer.add_metadata("status", status_metadata(reason))
-                self._writer.finish()
-            finally:
-                self._file.close()
-                self._restore_signal_handlers()
+                reason = self._closing_reason()
+                try:
+                    self._writer.add_metadata("status", status_metadata(reason))
+                    self._writer.finish()
+                finally:
+                    self._file.close()
+                    self._restore_signal_handlers()
 
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the kernel."""
