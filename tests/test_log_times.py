@@ -103,7 +103,9 @@ def test_reading_gives_t_from_departure_from_the_messages_own_field(flight):
         np.testing.assert_allclose(log.channels[topic]["t"], samples["t"], rtol=0, atol=1e-9)
     assert log.channels["/plan/path"]["t"][0] == 0.0
     assert log.messages["/scene/buildings"][0][0] == 0.0
-    assert all(result.passed is not False for result in run_checks(log))
+    results = {result.name: result.passed for result in run_checks(log)}
+    assert results["replay"] is True and results["energy_integral"] is True, results
+    assert False not in results.values(), results
 
 
 def test_log_info_and_the_tlog_use_the_utc_departure(flight, capsys, tmp_path):
@@ -217,3 +219,17 @@ def test_an_old_style_log_from_1970_reads_as_before(flight, tmp_path, capsys):
     assert main(["log", "export", str(old_path), "--tlog", str(tlog_old)]) == 0
     assert main(["log", "export", str(flight["path"]), "--tlog", str(tlog_new)]) == 0
     assert tlog_old.read_bytes() == tlog_new.read_bytes()  # real UTC stamps from both
+
+
+def test_a_departure_that_cannot_be_stamped_in_utc_is_one_line_for_a_tlog(tmp_path):
+    """Year 1 at 100 deg W shifts before the first datetime: refused, not a traceback."""
+    from types import SimpleNamespace
+
+    from suav_sitl.errors import UserError
+    from suav_sitl.record.tlog import export_tlog
+
+    site = SimpleNamespace(departure=dt.datetime(1, 1, 1, 0, 30), longitude_deg=100.0)
+    log = SimpleNamespace(mavlink={}, scenario=SimpleNamespace(site=site), path="old.mcap")
+    with pytest.raises(UserError, match="cannot be stamped in UTC"):
+        export_tlog(log, tmp_path / "out.tlog")
+    assert not (tmp_path / "out.tlog").exists()

@@ -19,6 +19,7 @@ import struct
 import time
 from pathlib import Path
 
+from suav_sitl.errors import UserError
 from suav_sitl.record.metadata import departure_utc
 
 __all__ = ["TlogWriter", "departure_utc", "export_tlog", "unix_us"]
@@ -65,7 +66,13 @@ def export_tlog(log, out: str | Path) -> int:
     """Write the ``/mavlink`` frames of a :class:`~suav_sitl.record.reader.FlightLog` to the
     tlog ``out``, stamped at the departure in UTC plus ``t``; the number of frames."""
     frames = log.mavlink
-    start = unix_us(departure_utc(log.scenario))
+    try:
+        start = unix_us(departure_utc(log.scenario))
+    except OverflowError:  # a date near year 1 or 9999, shifted by the longitude
+        raise UserError(
+            f"{log.path}: its departure {log.scenario.site.departure} cannot be stamped in UTC "
+            "for a tlog"
+        ) from None
     with TlogWriter(out) as writer:
         for t, data in zip(frames.get("t", ()), frames.get("data", ()), strict=True):
             offset = 0 if math.isnan(t) else round(float(t) * 1e6)
