@@ -72,7 +72,7 @@ def _speed(text: str) -> str:
         parse_speed(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"--speed must be realtime, lockstep or a number > 0, got {text!r}"
+            f"must be realtime, lockstep or a number > 0, got {text!r}"
         ) from None
     return text
 

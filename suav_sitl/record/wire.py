@@ -3,8 +3,7 @@
 Building a protobuf object and serialising it costs 1.5-3 us per message in Python; the
 vehicle writes seven of them per step. These encoders write the same messages straight to the
 wire format: every field is written, even at its default value, and the variable-length
-fields (the timestamp, strings, bytes, negative integers) come after the fixed ones (in
-the ``suav_sitl`` messages, ``t`` with the timestamp, last). Both
+fields (the timestamp, strings, bytes, negative integers) come after the fixed ones. Both
 are valid protobuf, which allows fields in any order; decoding gives exactly the message
 the protobuf classes would build (the tests hold each encoder against them). The field
 numbers are taken from the descriptors, not typed in.
