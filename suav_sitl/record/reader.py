@@ -40,7 +40,7 @@ from suav_sitl.record.log_checks import (
 )
 from suav_sitl.record.mcapio import MAGIC
 from suav_sitl.record.metadata import ABORTED, COMPLETED, STATUSES
-from suav_sitl.record.schemas import MESSAGES, PACKAGE, planned_path_field
+from suav_sitl.record.schemas import OWN_MESSAGES, planned_path_field
 from suav_sitl.record.writer import (
     OPTIONAL_STEP_TOPICS,
     STEP_TOPICS,
@@ -505,8 +505,6 @@ def _check_fields(path: Path, topic: str, schema_name: str, extractor: _Extracto
 
 #: ``FlightLog.status`` of a file cut short.
 INCOMPLETE = "incomplete"
-#: The ``suav_sitl`` messages, which carry their own ``t`` (see ``schemas``).
-_OWN_MESSAGES = frozenset(f"{PACKAGE}.{name}" for name in MESSAGES)
 
 
 def _log_time_origin(path: Path, metadata: dict) -> int:
@@ -529,7 +527,7 @@ def _times(path: Path, topic: str, schema_name: str, arrays: dict, origin: int) 
     The field is read where it is (stored by the extractor as ``t_``) and removed from
     ``arrays``; a ``suav_sitl`` message from before the field existed has none."""
     since = arrays["log_time"] - origin
-    own = arrays.get("t_") if schema_name in _OWN_MESSAGES else None
+    own = arrays.get("t_") if schema_name in OWN_MESSAGES else None
     if own is None or own.dtype != np.float64:
         return since * 1e-9
     del arrays["t_"]

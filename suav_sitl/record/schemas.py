@@ -125,6 +125,9 @@ MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
     ],
 }
 
+#: The full names of the ``suav_sitl`` messages, which carry their own ``t`` (field 2).
+OWN_MESSAGES = frozenset(f"{PACKAGE}.{name}" for name in MESSAGES)
+
 
 def _build_pool() -> descriptor_pool.DescriptorPool:
     pool = descriptor_pool.DescriptorPool()

@@ -504,14 +504,10 @@ class FlightRecorder(RecorderBase):
             )
 
 
-#: The ``suav_sitl`` messages, whose field ``t`` (number 2) the recorder sets.
-_OWN_MESSAGES = frozenset(f"{schemas.PACKAGE}.{name}" for name in schemas.MESSAGES)
-
-
 def _with_t(schema_name: str, data: bytes, t: float) -> bytes:
     """A serialised message with its field ``t`` set to ``t`` [s] if it is a ``suav_sitl``
     message: protobuf reads the last of a repeated scalar field, so it is appended."""
-    return data + wire.stamp_t(t) if schema_name in _OWN_MESSAGES else data
+    return data + wire.stamp_t(t) if schema_name in schemas.OWN_MESSAGES else data
 
 
 def record_plan(plan, path: str | Path, *, scenario: Scenario | None = None) -> Path:
