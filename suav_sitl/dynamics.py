@@ -29,37 +29,38 @@ from suav_sitl import energy, flight_record, solar
 from suav_sitl.buildings import BuildingArrays, as_arrays
 from suav_sitl.scenario import Scenario
 from suav_sitl.shadow import NO_SHADOW, caster_of_point
+from suav_sitl.ufuncs import physics_ufunc
 from suav_sitl.wind.field import WindSample, WindTimeline, steady_sample
 
 GRAVITY = energy.GRAVITY
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def turn_rate(bank, speed):
     """Heading rate of a level coordinated turn, psi_dot = g tan(phi) / V [rad/s] (eq. 2)."""
     return GRAVITY * math.tan(bank) / speed
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def turn_radius(bank, speed):
     """Radius of a level coordinated turn, R = V / psi_dot = V^2 / (g tan(phi)) [m] (eq. 2)."""
     return speed**2 / (GRAVITY * math.tan(bank))
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def bank_for_turn_rate(rate, speed):
     """Bank that flies a heading rate, phi = atan(V psi_dot / g) [rad] (eq. 29)."""
     return math.atan(speed * rate / GRAVITY)
 
 
-@numba.vectorize(["float64(float64)"], cache=True)
+@physics_ufunc("float64(float64)")
 def wrap_angle(angle):
     """Wrap an angle difference into (-pi, pi] (Remark 3)."""
     wrapped = (angle + math.pi) % (2 * math.pi) - math.pi
     return math.pi if wrapped == -math.pi else wrapped
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def clamp_bank(bank, max_bank):
     """Restrain a bank command to |phi| <= phi_max (eq. 30)."""
     return min(max(bank, -max_bank), max_bank)

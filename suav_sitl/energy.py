@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 from suav_sitl.scenario import Aircraft
+from suav_sitl.ufuncs import physics_ufunc
 
 GRAVITY = 9.80665  # g [m s^-2]
 
@@ -61,25 +62,25 @@ def aircraft_power(aircraft: Aircraft) -> AircraftPower:
     )
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def electric_power(wing_total, eta_sol_area):
     """P_in = eta_sol S P_UAV [W] (eq. 12) from P_UAV [W m^-2] and eta_sol S [m^2]."""
     return eta_sol_area * wing_total
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def banked_lift_coefficient(bank, cl_level):
     """C_L = C_L,level / cos(phi) of a level coordinated turn (eq. 14) [-]."""
     return cl_level / math.cos(bank)
 
 
-@numba.vectorize(["float64(float64, float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64, float64)")
 def polar_drag_coefficient(lift_coefficient, cd0, induced_factor):
     """C_D = C_D0 + C_L^2 / (epsilon pi R_a) (eq. 14) [-]."""
     return cd0 + lift_coefficient * lift_coefficient * induced_factor
 
 
-@numba.vectorize(["float64(float64, float64, float64, float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64, float64, float64, float64)")
 def shaft_power(drag_coefficient, drag_factor, speed, eta_prop, equipment_power):
     """P_out = T V / eta_prop + P_E with T = D = 0.5 rho V^2 S C_D (eq. 14) [W]."""
     return drag_factor * drag_coefficient * speed / eta_prop + equipment_power

@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from suav_sitl.sun import (  # noqa: F401 - the sun position, re-exported
@@ -57,6 +56,7 @@ from suav_sitl.sun import (  # noqa: F401 - the sun position, re-exported
     sun_position,
     sun_position_solar_time,
 )
+from suav_sitl.ufuncs import physics_ufunc
 
 SKY_MODELS = ("paper", "ashrae2013")
 SOLAR_CONSTANT = 1367.0  # I_0 [W m^-2], the value ASHRAE uses; the paper gives none
@@ -183,7 +183,7 @@ def clear_sky(
 # ---------------------------------------------------------------------------------------------
 
 
-@numba.vectorize(["float64(float64, float64, float64, float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64, float64, float64, float64)")
 def cos_incidence_of(sun_north, sun_east, sun_up, heading, bank):
     """cos(lambda) of eq. 9 from the unit vector toward the sun (north, east, up) [-].
 
@@ -196,19 +196,19 @@ def cos_incidence_of(sun_north, sun_east, sun_up, heading, bank):
     ) + sun_up * math.cos(bank)
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def beam_on_wing(beam_normal, cos_lambda):
     """P_b = I_b cos(lambda), or 0 when cos(lambda) < 0 (eq. 11, Remark 1) [W m^-2]."""
     return beam_normal * cos_lambda if cos_lambda >= 0 else 0.0
 
 
-@numba.vectorize(["float64(float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64)")
 def diffuse_on_wing(diffuse_horizontal, bank):
     """P_d = I_d (1 + cos(phi)) / 2, the isotropic sky seen by the tilted wing (eq. 11)."""
     return diffuse_horizontal * (1 + math.cos(bank)) / 2
 
 
-@numba.vectorize(["float64(float64, float64, float64)"], cache=True)
+@physics_ufunc("float64(float64, float64, float64)")
 def reflected_on_wing(global_horizontal, bank, albedo):
     """P_r = rho_r I_h (1 - cos(phi)) / 2, the ground-reflected light on the wing (eq. 11)."""
     return albedo * global_horizontal * (1 - math.cos(bank)) / 2
