@@ -56,6 +56,12 @@ class LazyUfunc(DUFunc):
         return self.__qualname__
 
 
+def build(*ufuncs: LazyUfunc) -> None:
+    """Build the loops of ``ufuncs`` now, for code that must not wait on a first use."""
+    for ufunc in ufuncs:
+        ufunc.compile_now()
+
+
 def physics_ufunc(signature: str, cache: bool = True) -> Callable[[Callable], LazyUfunc]:
     """Decorator: ``py_func`` as a :class:`LazyUfunc` of ``signature`` (numba's signature
     text, e.g. ``"float64(float64, float64)"``), its compiled kernel cached on disk."""

@@ -94,3 +94,16 @@ def test_compiled_callers_use_the_declared_loop():
 
 def test_pickled_by_reference():
     assert pickle.loads(pickle.dumps(dynamics.turn_rate)) is dynamics.turn_rate
+
+
+def test_the_vehicle_builds_its_formulas_before_its_first_step():
+    code = (
+        "from suav_sitl import dynamics\n"
+        "from suav_sitl.scenario import default_scenario\n"
+        "from suav_sitl.sitl.vehicle import Vehicle\n"
+        "Vehicle(default_scenario())\n"
+        "names = ('clamp_bank', 'wrap_angle', 'turn_rate', 'bank_for_turn_rate', 'turn_radius')\n"
+        "print(all(getattr(dynamics, n).types for n in names))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert out.stdout.strip() == "True"

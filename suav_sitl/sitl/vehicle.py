@@ -49,6 +49,7 @@ from suav_sitl.sitl.mav import (
     mavlink,
 )
 from suav_sitl.sitl.mission import GLOBAL_FRAMES, MissionItem, geodetic_to_local
+from suav_sitl.ufuncs import build
 from suav_sitl.wind import WindTimeline
 
 #: Heading-loop time constant [s] and look-ahead time [s] of the loiter guidance.
@@ -223,6 +224,10 @@ class Vehicle:
     """The aircraft's state, mode, mission and the step that flies it."""
 
     def __init__(self, scenario: Scenario, speedup: float = 1.0):
+        # The formulas the step and its telemetry call from Python, built before the first
+        # step rather than on it (a realtime flight must not stall on its first tick).
+        build(dynamics.clamp_bank, dynamics.wrap_angle, dynamics.turn_rate)
+        build(dynamics.bank_for_turn_rate, dynamics.turn_radius)
         self.scenario = scenario
         self.buildings = as_arrays(scenario.buildings)
         self.params = Parameters(scenario, speedup)
