@@ -25,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 
+from results_page import write_page
+
 HERE = Path(__file__).resolve().parent.parent
 RESULTS = HERE / "tools" / "results" / "bench_cli.md"
 DEFAULT_FILE = "suav_sitl/scenarios/default.toml"
@@ -136,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{dt.date.today().isoformat()}.",
         "",
     ]
-    RESULTS.write_text("\n".join(text), encoding="utf-8")
+    write_page(RESULTS, text)
     print(f"wrote {RESULTS.relative_to(HERE)}")
     return 0
 

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from results_page import write_page
 
 from suav_sitl import rifds
 from suav_sitl.planner import decision_bounds, plan
@@ -142,8 +143,7 @@ def main() -> None:
         )
     lines += ["", "Target: at most 10 s per plan on this 2-core machine; goal 3 s.", ""]
     if "--no-write" not in sys.argv:
-        RESULTS.parent.mkdir(exist_ok=True)
-        RESULTS.write_text("\n".join(lines))
+        write_page(RESULTS, lines)
     print("\n".join(lines))
 
 

@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from results_page import write_page
 
 from suav_sitl import dynamics
 from suav_sitl.plan import Plan
@@ -334,8 +335,7 @@ def main(argv: list[str] | None = None) -> int:
             f"Checks: {hour['checks']}.",
         ]
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines) + "\n")
+    write_page(out, lines)
     print("\n".join(lines))
     return 0
 

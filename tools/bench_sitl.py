@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from results_page import write_page
 
 from suav_sitl.scenario import default_scenario
 from suav_sitl.sitl.ground import GroundLink
@@ -248,8 +249,7 @@ def main() -> None:
         "- The command-line times include starting Python, importing the package (about 3 s "
         "for the whole CLI) and starting the SITL child.",
     ]
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text("\n".join(lines) + "\n")
+    write_page(RESULTS, lines)
     print("\n".join(lines))
 
 

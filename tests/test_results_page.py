@@ -1,0 +1,35 @@
+"""A benchmark rewrites the top of its results page and keeps the hand-written rest."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+
+from results_page import MARKER, write_page  # noqa: E402
+
+
+def test_a_new_page_is_the_table_alone(tmp_path):
+    page = tmp_path / "bench.md"
+    write_page(page, ["# Bench", "", "| a | 1 |"])
+    assert page.read_text() == "# Bench\n\n| a | 1 |\n"
+
+
+def test_a_page_without_the_marker_keeps_its_old_text_below(tmp_path):
+    page = tmp_path / "bench.md"
+    page.write_text("# Bench\n\n## Before and after\nmeasured by hand\n")
+    write_page(page, ["# Bench", "| a | 2 |"])
+    top, rest = page.read_text().split(MARKER)
+    assert top == "# Bench\n| a | 2 |\n\n"
+    assert "## Before and after\nmeasured by hand" in rest
+
+
+def test_the_hand_written_part_survives_every_run(tmp_path):
+    page = tmp_path / "bench.md"
+    page.write_text(f"# Bench\n| a | 1 |\n\n{MARKER}\n\n## Findings\nkept\n")
+    for value in (2, 3):
+        write_page(page, ["# Bench", f"| a | {value} |"])
+    text = page.read_text()
+    assert text == f"# Bench\n| a | 3 |\n\n{MARKER}\n\n## Findings\nkept\n"
+    assert text.count(MARKER) == 1
