@@ -82,14 +82,20 @@ def lockstep_in_thread(scenario, plan) -> tuple[float, float]:
     return len(plan.t) / result.wall_time, result.max_deviation
 
 
-def lockstep_child(plan, folder: Path) -> tuple[float, float, float, float]:
+def lockstep_child(
+    plan, folder: Path, outs: tuple[str, ...] = ()
+) -> tuple[float, float, float, float]:
     """(steps per wall second, deviation [m], CPU [ms] per step of both processes, frames
-    per step the ground link received) of a lockstep flight on a fresh SITL child."""
+    per step the ground link received) of a lockstep flight on a fresh SITL child started
+    with the extra arguments ``outs`` (``("--out", "none")`` as ``plan-and-fly`` starts it;
+    none: the default out, a ground station's port, gets the telemetry too)."""
     scenario_file = folder / "scenario.toml"
     scenario_file.write_text(plan.scenario_text)
     port = free_udp_port()
     command = [sys.executable, "-m", "suav_sitl.sitl", "--scenario", str(scenario_file)]
-    child = subprocess.Popen([*command, "--port", str(port), "--speed", "lockstep", "--quiet"])
+    child = subprocess.Popen(
+        [*command, "--port", str(port), "--speed", "lockstep", "--quiet", *outs]
+    )
     try:
         with GroundLink(port) as ground:
             ground.connect(30.0)
@@ -103,6 +109,32 @@ def lockstep_child(plan, folder: Path) -> tuple[float, float, float, float]:
         child.wait(5)
     n = len(plan.t)
     return n / result.wall_time, result.max_deviation, cpu / n * 1e3, frames / n
+
+
+#: The SITL child's extra arguments in the lockstep rows, and how the rows name them.
+LOCKSTEP_VARIANTS = (
+    (("--out", "none"), "`--out none`, as `plan-and-fly` starts it"),
+    ((), "also streaming to the default `--out udp:127.0.0.1:14550`"),
+)
+
+
+def lockstep_rows(plan, folder: Path, outs: tuple[str, ...], described: str) -> list[tuple]:
+    """The table's rows of :data:`LOCKSTEP_RUNS` lockstep flights on fresh children."""
+    runs = [lockstep_child(plan, folder, outs) for _ in range(LOCKSTEP_RUNS)]
+    rates = [run[0] for run in runs]
+    return [
+        (
+            f"lockstep flight, SITL child {described} ({len(plan.t)} steps), {LOCKSTEP_RUNS} runs",
+            f"best {max(rates):,.0f} steps/s, median {statistics.median(rates):,.0f} "
+            f"steps/s; deviation {runs[0][1]:.1e} m",
+        ),
+        (
+            "the same: CPU time per step, ground link and SITL child together (median); "
+            "MAVLink frames the ground link received per step",
+            f"{statistics.median(run[2] for run in runs):.3f} ms; "
+            f"{statistics.median(run[3] for run in runs):.1f} frames",
+        ),
+    ]
 
 
 def realtime(scenario, plan, speed: float) -> tuple[float, float, float]:
@@ -170,24 +202,8 @@ def main() -> None:
     )
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
-        runs = [lockstep_child(plan, folder) for _ in range(LOCKSTEP_RUNS)]
-        rates = [run[0] for run in runs]
-        rows.append(
-            (
-                f"lockstep flight, SITL as a child process ({len(plan.t)} steps), "
-                f"{LOCKSTEP_RUNS} runs",
-                f"best {max(rates):,.0f} steps/s, median {statistics.median(rates):,.0f} "
-                f"steps/s; deviation {runs[0][1]:.1e} m",
-            )
-        )
-        rows.append(
-            (
-                "lockstep flight: CPU time per step, ground link and SITL child together "
-                "(median); MAVLink frames the ground link received per step",
-                f"{statistics.median(run[2] for run in runs):.3f} ms; "
-                f"{statistics.median(run[3] for run in runs):.1f} frames",
-            )
-        )
+        for outs, described in LOCKSTEP_VARIANTS:
+            rows += lockstep_rows(plan, folder, outs, described)
         for speed in (1.0, 10.0, 50.0, 100.0):
             seconds = min(4.0 * speed, 200.0)
             flight = plan_from_banks(scenario, weaving_banks(scenario, seconds, seed=1))
