@@ -39,6 +39,7 @@ from suav_sitl.record import (
     schemas,
     wire,
 )
+from suav_sitl.record.replay_checks import run_checks
 from suav_sitl.record.spool import BackgroundRecorder
 from suav_sitl.record.steps import BODY_FRAME_ID, frame_transform
 from suav_sitl.record.writer import STEP_TOPICS
@@ -457,15 +458,28 @@ def test_a_run_that_raises_leaves_a_whole_log_marked_aborted(tmp_path, backgroun
     first = capsys.readouterr().out.splitlines()[0]
     assert first.endswith("  aborted: ZeroDivisionError: division by zero"), first
     # The steps it holds pass the replay check; the log still fails, for the abort.
-    assert main(["log", "check", str(path), "--only", "replay"]) == 1
+    assert main(["log", "check", str(path)]) == 1
     out = capsys.readouterr().out
-    assert "FAIL  run_completed  aborted: ZeroDivisionError: division by zero" in out
+    assert "FAIL  run_completed        aborted: ZeroDivisionError: division by zero" in out
     assert "ok    replay" in out
+    assert [r.passed for r in run_checks(log, ["run_completed"])] == [False]
+    # Asked for the replay alone, the check passes; the abort is still said.
+    assert main(["log", "check", str(path), "--only", "replay"]) == 0
+    assert "the run was aborted" in capsys.readouterr().out
+    assert main(["log", "check", str(path), "--only", "run_completed"]) == 1
 
 
 def test_a_completed_run_passes_the_check_that_an_aborted_one_fails(flight, capsys):
-    assert main(["log", "check", str(flight["path"]), "--only", "replay"]) == 0
-    assert "run_completed" not in capsys.readouterr().out
+    assert main(["log", "check", str(flight["path"]), "--only", "run_completed"]) == 0
+    assert "ok    run_completed  completed" in capsys.readouterr().out
+
+
+def test_a_log_cut_short_cannot_say_whether_its_run_completed(flight, tmp_path):
+    data = flight["path"].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])  # the writer killed: no status, no footer
+    (result,) = run_checks(read_log(cut), ["run_completed"])
+    assert result.passed is None and result.detail.startswith("unknown: the file was cut short")
 
 
 def test_close_in_a_finally_clause_sees_the_exception(tmp_path):

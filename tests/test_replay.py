@@ -104,11 +104,17 @@ def test_example_log_is_small_and_complete(example):
 # --- Each check fails on a log corrupted in its own way ------------------------------------------
 
 
-def _write(path, fresh, samples, commands):
+def _write(path, fresh, samples, commands, abort_reason=None):
     scenario = fresh["scenario"]
     with FlightRecorder(path, scenario, source="corrupted", plan=fresh["plan"]) as recorder:
         recorder.record_samples(samples, commands)
+        if abort_reason:
+            recorder.mark_aborted(abort_reason)
     return read_log(path)
+
+
+def _corrupt_run(s, c, scenario):
+    return "interrupted by SIGTERM"  # the samples are whole; the run did not complete
 
 
 def _corrupt_building(s, c, scenario):
@@ -141,6 +147,7 @@ def _corrupt_command(s, c, scenario):
 
 
 CORRUPTIONS = {
+    "run_completed": _corrupt_run,
     "no_building_entered": _corrupt_building,
     "bank_within_limit": _corrupt_bank,
     "energy_non_negative": _corrupt_negative_energy,
@@ -159,8 +166,8 @@ def test_check_fails_on_corrupted_log(fresh, tmp_path, check):
     good = fresh["log"].samples
     samples = {name: np.array(good[name], copy=True) for name in NAMES}
     commands = np.array(good["bank_command"], copy=True)
-    CORRUPTIONS[check](samples, commands, fresh["scenario"])
-    log = _write(tmp_path / f"{check}.mcap", fresh, samples, commands)
+    abort_reason = CORRUPTIONS[check](samples, commands, fresh["scenario"])
+    log = _write(tmp_path / f"{check}.mcap", fresh, samples, commands, abort_reason)
     (result,) = run_checks(log, [check])
     assert result.passed is False, f"{check} passed a corrupted log: {result.detail}"
 

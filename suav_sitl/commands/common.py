@@ -33,6 +33,7 @@ MISSION_ENDS = ("loiter", "rtl", "land")
 MISSION_TOLERANCE = 2.0
 #: ``suav_sitl.record.replay_checks.CHECKS``.
 CHECK_NAMES = (
+    "run_completed",
     "no_building_entered",
     "bank_within_limit",
     "energy_non_negative",

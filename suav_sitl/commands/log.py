@@ -67,15 +67,14 @@ def _info(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace) -> int:
     from suav_sitl.record import read_log
-    from suav_sitl.record.replay_checks import CheckResult, run_checks
+    from suav_sitl.record.replay_checks import run_checks
 
     log = read_log(args.log)
     if log.truncated:
         print(f"{args.log}: incomplete file ({log.problem}); checking the steps it holds")
-    results = run_checks(log, args.only)
     if log.aborted:  # however the steps it holds check, the run did not complete
         print(f"{args.log}: the run was aborted; checking the steps it holds")
-        results.insert(0, CheckResult("run_completed", False, f"aborted: {log.abort_reason}"))
+    results = run_checks(log, args.only)
     width = max(len(r.name) for r in results)
     for result in results:
         print(f"{result.status:4s}  {result.name:{width}s}  {result.detail}")

@@ -4,6 +4,10 @@ Each check reads a :class:`~suav_sitl.record.FlightLog` (the record of truth, no
 process that wrote it) and recomputes what it can from the logged pose, sun and commands
 with the project's own physics:
 
+``run_completed``
+    The run that wrote the log ended normally: it fails for a log whose ``status`` record
+    says the run was aborted, and does not apply to a file cut short (its writer killed)
+    that cannot say how the run ended.
 ``no_building_entered``
     Gamma > 1 (eq. 1) at every logged position and between consecutive positions (sampled
     :data:`PATH_SPACING` apart); and, for an imported city, none of those points lies in an
@@ -119,6 +123,17 @@ def path_samples(points: np.ndarray, spacing: float = PATH_SPACING) -> np.ndarra
 def _along(t: np.ndarray, where: float) -> str:
     k = int(where)
     return _at(t, k) if where == k else f"between steps {k} and {k + 1}"
+
+
+def check_run_completed(log: FlightLog) -> CheckResult:
+    name = "run_completed"
+    if log.aborted:
+        return CheckResult(name, False, f"aborted: {log.abort_reason}")
+    if log.truncated:
+        return CheckResult(name, None, f"unknown: the file was cut short ({log.problem})")
+    if "status" not in log.metadata:
+        return CheckResult(name, True, "the file is whole (an older log, without a status)")
+    return CheckResult(name, True, "completed")
 
 
 def check_no_building_entered(log: FlightLog) -> CheckResult:
@@ -362,6 +377,7 @@ def check_replay(log: FlightLog) -> CheckResult:
 
 
 CHECKS: dict[str, Callable[[FlightLog], CheckResult]] = {
+    "run_completed": check_run_completed,
     "no_building_entered": check_no_building_entered,
     "bank_within_limit": check_bank_within_limit,
     "energy_non_negative": check_energy_non_negative,
