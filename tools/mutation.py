@@ -1,6 +1,6 @@
 """Mutation testing with cosmic-ray, one module at a time, against the tests that cover it.
 
-    nice -n 19 python tools/mutation.py suav_sitl/cost.py [--minutes 30]
+    setsid nice -n 19 python tools/mutation.py suav_sitl/cost.py [--minutes 30]
     python tools/mutation.py --list            # the modules in scope and their tests
 
 Needs the ``mutation`` extra (``pip install -e .[mutation]``). CI does not run it: a module
@@ -430,6 +430,32 @@ def count_mutants(module: str) -> tuple[int, int]:
     return len(rows) + pending, len(rows)  # nothing has run: every row is an equivalent
 
 
+def yield_to_other_sessions() -> None:
+    """Make a niced run nice under Linux's autogroup scheduling too.
+
+    With ``kernel.sched_autogroup_enabled``, the scheduler shares the CPU between sessions
+    first, and ``nice`` only ranks the processes within one: a run under ``nice -n 19``
+    still takes half of a two-core machine from the other sessions. Started in a session of
+    its own (``setsid``), the run gives its session's group its own nice value, so that it
+    only takes what the other sessions leave; otherwise it says how to start it.
+    """
+    autogroup = Path("/proc/self/autogroup")
+    niceness = os.nice(0)
+    if niceness <= 0 or not autogroup.exists():
+        return
+    if os.getsid(0) != os.getpid():
+        print(
+            "note: under autogroup scheduling nice alone still takes a share of the CPU "
+            "from other sessions; start the run with `setsid nice -n 19 ...`",
+            file=sys.stderr,
+        )
+        return
+    try:
+        autogroup.write_text(str(niceness))
+    except OSError as error:
+        print(f"note: could not lower the session's priority ({error})", file=sys.stderr)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("module", nargs="?", help="e.g. suav_sitl/cost.py")
@@ -450,6 +476,7 @@ def main() -> None:
         for module in MODULE_TESTS:
             print(module, " ".join(test_args(module)))
         return
+    yield_to_other_sessions()
     mutate(args.module, args.minutes, args.fresh, args.recheck)
 
 
