@@ -182,3 +182,18 @@ def test_a_conversion_that_fails_leaves_no_rrd(tmp_path, monkeypatch):
     with pytest.raises(KeyError):
         rerun_view.save_rrd(read_log(EXAMPLE_LOG), tmp_path / "v.rrd")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_view_of_an_aborted_run_says_so(tmp_path, capsys):
+    from suav_sitl import dynamics
+    from suav_sitl.record import FlightRecorder
+    from suav_sitl.scenario import default_scenario
+
+    scenario = default_scenario()
+    log = tmp_path / "aborted.mcap"
+    with FlightRecorder(log, scenario) as recorder:
+        recorder.record_samples(dynamics.fly_banks(scenario, np.zeros(20)))
+        recorder.mark_aborted("interrupted by SIGTERM")
+    assert main(["view", str(log), "--save", str(tmp_path / "aborted.rrd")]) == 0
+    out = capsys.readouterr().out
+    assert "the run was aborted (interrupted by SIGTERM); showing what it holds" in out

@@ -55,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
         )
     if log.truncated:
         print(f"{args.log}: incomplete file ({log.problem}); showing what it holds")
+    if log.aborted:
+        print(f"{args.log}: the run was aborted ({log.abort_reason}); showing what it holds")
     if args.out:
         path = rerun_view.save_rrd(log, args.out)
         print(f"wrote {path}")
