@@ -48,7 +48,7 @@ from suav_sitl.flight_record import WIND_NAMES
 from suav_sitl.record.reader import FlightLog
 from suav_sitl.scenario import Building, Footprint
 from suav_sitl.shadow import shadow_caster
-from suav_sitl.solar import SunPosition
+from suav_sitl.sun import SunPosition
 from suav_sitl.wind import WindSample
 
 #: Slack for comparisons of quantities that are recomputed exactly [same units].

@@ -48,7 +48,7 @@ from suav_sitl.record.rerun_text import (
     log_text,
 )
 from suav_sitl.record.scene import PALETTE, SCENE
-from suav_sitl.solar import SunPosition
+from suav_sitl.sun import SunPosition
 
 __all__ = [
     "APPLICATION_ID",

@@ -26,7 +26,7 @@ import numpy as np
 from suav_sitl.buildings import gamma_gradient, turned_offsets
 from suav_sitl.city.geometry import ring_area
 from suav_sitl.scenario import Building, Footprint, Scenario
-from suav_sitl.solar import SunPosition
+from suav_sitl.sun import SunPosition
 
 FRAME_ID = "enu"
 
