@@ -22,6 +22,7 @@ import platform
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -30,28 +31,45 @@ from results_page import write_page
 HERE = Path(__file__).resolve().parent.parent
 RESULTS = HERE / "tools" / "results" / "bench_cli.md"
 DEFAULT_FILE = "suav_sitl/scenarios/default.toml"
+FIXTURE_PLAN = "tests/fixtures/default-seed1-plan.json"
+TARGET = 0.5  # [s] for a command that only answers
+WHOLE_JOB_TARGET = 3.0  # [s] for plan-and-fly on the default scenario
+#: label -> (arguments, target [s] or None); OUT is replaced by a file in a temporary folder.
 COMMANDS = {
-    "suav-sitl --help": ["--help"],
-    "suav-sitl plan --help": ["plan", "--help"],
-    f"suav-sitl scenario check {DEFAULT_FILE}": ["scenario", "check", str(HERE / DEFAULT_FILE)],
+    "suav-sitl --help": (["--help"], TARGET),
+    "suav-sitl plan --help": (["plan", "--help"], TARGET),
+    f"suav-sitl scenario check {DEFAULT_FILE}": (
+        ["scenario", "check", str(HERE / DEFAULT_FILE)],
+        TARGET,
+    ),
 }
-TARGET = 0.5  # [s]
+#: With ``--whole-jobs``: the commands that plan and fly, warm (numba's cache filled).
+WHOLE_JOBS = {
+    "suav-sitl plan -o OUT": (["plan", "-o", "OUT"], None),
+    f"suav-sitl plan-and-fly --plan {FIXTURE_PLAN}": (
+        ["plan-and-fly", "--plan", str(HERE / FIXTURE_PLAN)],
+        None,
+    ),
+    "suav-sitl plan-and-fly": (["plan-and-fly"], WHOLE_JOB_TARGET),
+}
 
 
 def run_once(tree: Path, argv: list[str]) -> float:
     """Wall time [s] of one ``python -m suav_sitl argv`` run in ``tree`` (``-m`` puts the
     working folder first on the path), with ``tree`` on PYTHONPATH too."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    start = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "suav_sitl", *argv],
-        cwd=tree,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        check=True,
-    )
-    return time.perf_counter() - start
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as folder:
+        argv = [str(Path(folder) / "out.json") if arg == "OUT" else arg for arg in argv]
+        start = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "suav_sitl", *argv],
+            cwd=tree,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            check=True,
+        )
+        return time.perf_counter() - start
 
 
 def commit_of(tree: Path) -> str:
@@ -65,32 +83,39 @@ def commit_of(tree: Path) -> str:
     return line if len(line) <= 70 else line[:67] + "..."
 
 
-def measure(trees: dict[str, Path], repeats: int) -> dict[tuple[str, str], list[float]]:
+def measure(
+    trees: dict[str, Path], commands: dict, repeats: int
+) -> dict[tuple[str, str], list[float]]:
     """Seconds of every (tree, command), the trees and commands alternating run by run."""
     seconds: dict[tuple[str, str], list[float]] = {
-        (name, label): [] for name in trees for label in COMMANDS
+        (name, label): [] for name in trees for label in commands
     }
     for tree in trees.values():
-        for argv in COMMANDS.values():
+        for argv, _ in commands.values():
             run_once(tree, argv)  # warm-up
     for _ in range(repeats):
-        for label, argv in COMMANDS.items():
+        for label, (argv, _) in commands.items():
             for name, tree in trees.items():
                 seconds[(name, label)].append(run_once(tree, argv))
     return seconds
 
 
-def table(trees: dict[str, Path], seconds: dict[tuple[str, str], list[float]]) -> list[str]:
+def table(
+    trees: dict[str, Path], commands: dict, seconds: dict[tuple[str, str], list[float]]
+) -> list[str]:
     lines = [
-        "| command | tree | best [s] | median [s] | target met (median) |",
-        "|---|---|---:|---:|---|",
+        "| command | tree | best [s] | median [s] | target [s] | met (median) |",
+        "|---|---|---:|---:|---:|---|",
     ]
-    for label in COMMANDS:
+    for label, (_, target) in commands.items():
         for name in trees:
             values = seconds[(name, label)]
             median = statistics.median(values)
-            met = "yes" if median <= TARGET else "no"
-            lines.append(f"| `{label}` | {name} | {min(values):.3f} | {median:.3f} | {met} |")
+            met = "" if target is None else "yes" if median <= target else "no"
+            goal = "" if target is None else f"{target:g}"
+            lines.append(
+                f"| `{label}` | {name} | {min(values):.3f} | {median:.3f} | {goal} | {met} |"
+            )
     return lines
 
 
@@ -105,15 +130,21 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="what the --before tree is, when it is not a git checkout (e.g. an archive)",
     )
+    parser.add_argument(
+        "--whole-jobs",
+        action="store_true",
+        help="also time plan, plan-and-fly --plan and plan-and-fly (tens of seconds a round)",
+    )
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
+    commands = {**COMMANDS, **(WHOLE_JOBS if args.whole_jobs else {})}
     trees = {"after": HERE}
     if args.before is not None:
         trees = {"before": args.before.resolve(), "after": HERE}
     load_before = os.getloadavg()
-    seconds = measure(trees, args.repeats)
+    seconds = measure(trees, commands, args.repeats)
     load_after = os.getloadavg()
-    rows = table(trees, seconds)
+    rows = table(trees, commands, seconds)
     print("\n".join(rows))
     if args.no_write:
         return 0
@@ -125,8 +156,10 @@ def main(argv: list[str] | None = None) -> int:
         "# How fast the command line answers (issue 14)",
         "",
         f"Whole process, `python -m suav_sitl ...`, {args.repeats} runs of each command after "
-        "one warm-up, the trees alternating run by run in one session. Target: at most "
-        f"{TARGET} s. Produced by `python tools/bench_cli.py --before TREE`.",
+        "one warm-up, the trees alternating run by run in one session. Targets: at most "
+        f"{TARGET} s for a command that only answers, {WHOLE_JOB_TARGET:g} s for "
+        "`plan-and-fly`. Produced by `python tools/bench_cli.py --before TREE` "
+        "(`--whole-jobs` for the commands that plan and fly).",
         "",
         *rows,
         "",
