@@ -19,12 +19,14 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from numba.core import sigutils
+from numba.core.compiler_lock import global_compiler_lock
 from numba.np.ufunc.dufunc import DUFunc
 
 
 class LazyUfunc(DUFunc):
     """A :class:`numba.np.ufunc.dufunc.DUFunc` of one declared signature, compiled when first
-    needed and frozen from then on."""
+    needed and frozen from then on. Whatever signature ``add`` is given, it builds the
+    declared one (the ufunc has that one loop, as ``numba.vectorize([signature])``'s)."""
 
     def __init__(self, py_func: Callable, signature: str, cache: bool = True):
         super().__init__(py_func, cache=cache)
@@ -41,14 +43,47 @@ class LazyUfunc(DUFunc):
         return result
 
     def compile_now(self) -> LazyUfunc:
-        """Build the loop now (it is built on first use otherwise); returns the ufunc."""
+        """Build the loop now (it is built on first use otherwise); returns the ufunc.
+
+        Safe from several threads: the first builds it under numba's compiler lock, and
+        the others, waiting on the lock, find it built."""
         if not self._frozen:
-            self._compile_for_argtys(self._declared[0])
+            with global_compiler_lock:
+                if not self._frozen:
+                    self._compile_for_argtys(self._declared[0])
         return self
 
+    # Built before NumPy looks for a loop, whichever way the ufunc is called.
     def __call__(self, *args, **kws):
-        self.compile_now()  # so that NumPy's casting finds the declared loop at once
-        return super().__call__(*args, **kws)
+        return super(LazyUfunc, self.compile_now()).__call__(*args, **kws)
+
+    def reduce(self, *args, **kws):
+        return super(LazyUfunc, self.compile_now()).reduce(*args, **kws)
+
+    def accumulate(self, *args, **kws):
+        return super(LazyUfunc, self.compile_now()).accumulate(*args, **kws)
+
+    def reduceat(self, *args, **kws):
+        return super(LazyUfunc, self.compile_now()).reduceat(*args, **kws)
+
+    def outer(self, *args, **kws):
+        return super(LazyUfunc, self.compile_now()).outer(*args, **kws)
+
+    def at(self, *args, **kws):
+        return super(LazyUfunc, self.compile_now()).at(*args, **kws)
+
+    @property
+    def built(self) -> bool:
+        """Whether the loop is built (without building it)."""
+        return self._frozen
+
+    @property
+    def types(self) -> list[str]:
+        return self.compile_now().ufunc.types
+
+    @property
+    def ntypes(self) -> int:
+        return self.compile_now().ufunc.ntypes
 
     def __reduce__(self):
         # Pickled by reference to the module attribute: a process that unpickles it imports

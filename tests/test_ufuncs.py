@@ -5,6 +5,7 @@ from __future__ import annotations
 import pickle
 import subprocess
 import sys
+import threading
 
 import numba
 import numpy as np
@@ -36,7 +37,7 @@ def test_importing_the_physics_builds_no_ufunc_loop():
         "from suav_sitl import dynamics, energy, solar\n"
         "from suav_sitl.ufuncs import LazyUfunc\n"
         "built = [n for m in (dynamics, energy, solar) for n, v in vars(m).items()\n"
-        "         if isinstance(v, LazyUfunc) and v.types]\n"
+        "         if isinstance(v, LazyUfunc) and v.built]\n"
         "print(len(built))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
@@ -64,9 +65,9 @@ def fresh_product() -> LazyUfunc:
 
 def test_built_on_first_call_then_frozen():
     product = fresh_product()
-    assert product.types == []
+    assert not product.built
     assert product(3.0, 2.0) == 6.0
-    assert product.types == ["dd->d"]
+    assert product.built and product.types == ["dd->d"]
     assert product.__name__ == "product" and product.__doc__ == "a b."
 
 
@@ -103,7 +104,42 @@ def test_the_vehicle_builds_its_formulas_before_its_first_step():
         "from suav_sitl.sitl.vehicle import Vehicle\n"
         "Vehicle(default_scenario())\n"
         "names = ('clamp_bank', 'wrap_angle', 'turn_rate', 'bank_for_turn_rate', 'turn_radius')\n"
-        "print(all(getattr(dynamics, n).types for n in names))\n"
+        "print(all(getattr(dynamics, n).built for n in names))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     assert out.stdout.strip() == "True"
+
+
+def test_the_first_calls_from_two_threads_at_once_both_succeed():
+    for _ in range(3):  # the race it guards against lost every time in 5 of 5 trials
+        product = fresh_product()
+        barrier = threading.Barrier(2)
+        results, errors = [], []
+
+        def call(product=product, barrier=barrier, results=results, errors=errors):
+            barrier.wait()
+            try:
+                results.append(product(np.arange(3.0), 2.0))
+            except Exception as error:  # noqa: BLE001 - the test reports it
+                errors.append(error)
+
+        threads = [threading.Thread(target=call) for _ in range(2)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        assert errors == []
+        assert all(np.array_equal(r, [0.0, 2.0, 4.0]) for r in results) and len(results) == 2
+
+
+@pytest.mark.parametrize(
+    "method, args, expected",
+    [
+        ("reduce", (np.array([1.0, 2.0, 3.0]),), 6.0),
+        ("accumulate", (np.array([1.0, 2.0, 3.0]),), [1.0, 2.0, 6.0]),
+        ("outer", (np.array([1.0, 2.0]), np.array([3.0, 4.0])), [[3.0, 4.0], [6.0, 8.0]]),
+    ],
+)
+def test_ufunc_methods_work_before_the_first_call(method, args, expected):
+    product = fresh_product()
+    assert np.array_equal(getattr(product, method)(*args), expected)
