@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from results_page import write_page
 
 from suav_sitl import rifds
 from suav_sitl.planner import decision_bounds, full_reaction, plan
@@ -124,8 +125,7 @@ def main() -> None:
         "",
     ]
     if not args.no_write:
-        RESULTS.parent.mkdir(exist_ok=True)
-        RESULTS.write_text("\n".join(lines))
+        write_page(RESULTS, lines)
     print("\n".join(lines))
 
 

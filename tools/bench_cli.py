@@ -34,7 +34,7 @@ DEFAULT_FILE = "suav_sitl/scenarios/default.toml"
 FIXTURE_PLAN = "tests/fixtures/default-seed1-plan.json"
 TARGET = 0.5  # [s] for a command that only answers
 WHOLE_JOB_TARGET = 3.0  # [s] for plan-and-fly on the default scenario
-#: label -> (arguments, target [s] or None); OUT is replaced by a file in a temporary folder.
+#: label -> (arguments, target [s] or None); OUT is replaced by a path in a temporary folder.
 COMMANDS = {
     "suav-sitl --help": (["--help"], TARGET),
     "suav-sitl plan --help": (["plan", "--help"], TARGET),
@@ -59,7 +59,7 @@ def run_once(tree: Path, argv: list[str]) -> float:
     working folder first on the path), with ``tree`` on PYTHONPATH too."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     with tempfile.TemporaryDirectory(prefix="bench-cli-") as folder:
-        argv = [str(Path(folder) / "out.json") if arg == "OUT" else arg for arg in argv]
+        argv = [str(Path(folder) / "out") if arg == "OUT" else arg for arg in argv]
         start = time.perf_counter()
         subprocess.run(
             [sys.executable, "-m", "suav_sitl", *argv],

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from results_page import write_page
 
 from suav_sitl import rifds
 from suav_sitl.planner import decision_bounds
@@ -206,8 +207,7 @@ def main() -> None:
     ]
     text = "\n".join(lines)
     if not args.no_write:
-        RESULTS.parent.mkdir(exist_ok=True)
-        RESULTS.write_text(text)
+        write_page(RESULTS, lines)
     print(text)
 
 

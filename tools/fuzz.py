@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 import fuzz_cases as fc  # noqa: E402
+from results_page import write_page  # noqa: E402
 
 KINDS = ("plan", "scenario", "spec", "cell", "mcap")
 HANG_SECONDS = 30.0
@@ -208,7 +209,7 @@ def write_report(path: Path, tallies: list[fc.Tally], frames: dict | None, args)
             f"| {frames['random']} | {frames['valid_known']} | {frames['valid_any']} | "
             f"{frames['probes']} | {frames['dead']} |",
         ]
-    path.write_text("\n".join(lines) + "\n")
+    write_page(path, lines)
 
 
 def main(argv: list[str] | None = None) -> int:

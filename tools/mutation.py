@@ -1,6 +1,6 @@
 """Mutation testing with cosmic-ray, one module at a time, against the tests that cover it.
 
-    setsid nice -n 19 python tools/mutation.py suav_sitl/cost.py [--minutes 30]
+    setsid -w nice -n 19 python tools/mutation.py suav_sitl/cost.py [--minutes 30]
     python tools/mutation.py --list            # the modules in scope and their tests
 
 Needs the ``mutation`` extra (``pip install -e .[mutation]``). CI does not run it: a module
@@ -42,8 +42,8 @@ and *, << and >>, & and |, ^ and |) and a comparison by its boundary and its neg
 +-1, True/False, and/or, not added, unary operators, break/continue, loops run zero times,
 exceptions replaced, decorators removed.
 
-Numba. The physics kernels are ``@numba.njit(cache=True)``/``@numba.vectorize(cache=True)``
-and numba's on-disk cache checks only the timestamp of the kernel's own file, not of the
+Numba. The physics kernels are ``@numba.njit(cache=True)`` and ``@physics_ufunc`` (a lazily
+built ``numba.vectorize``, cached too), and numba's on-disk cache checks only the timestamp of the kernel's own file, not of the
 kernels it inlines from other files (``rifds/flow.py`` inlines those of ``energy.py``). A
 mutant in a module with numba code therefore runs its tests with a new, empty
 ``NUMBA_CACHE_DIR``: every kernel the tests touch compiles again (correct, 10-30 s a
@@ -199,7 +199,8 @@ def in_annotation(spans: list[Span], start: tuple[int, int], end: tuple[int, int
 
 def uses_numba(module: Path) -> bool:
     """Whether a module defines compiled kernels (then each mutant gets a fresh numba cache)."""
-    return "@numba." in module.read_text()
+    text = module.read_text()
+    return "@numba." in text or "@physics_ufunc(" in text
 
 
 def test_args(module: str, root: Path = ROOT) -> list[str]:
@@ -436,17 +437,21 @@ def yield_to_other_sessions() -> None:
     With ``kernel.sched_autogroup_enabled``, the scheduler shares the CPU between sessions
     first, and ``nice`` only ranks the processes within one: a run under ``nice -n 19``
     still takes half of a two-core machine from the other sessions. Started in a session of
-    its own (``setsid``), the run gives its session's group its own nice value, so that it
-    only takes what the other sessions leave; otherwise it says how to start it.
+    its own (``setsid -w``, which also waits for it), the run gives its session's group its
+    own nice value, so that it only takes what the other sessions leave; otherwise it says
+    how to start it. Elsewhere (no autogroups) it does nothing.
     """
     autogroup = Path("/proc/self/autogroup")
+    enabled = Path("/proc/sys/kernel/sched_autogroup_enabled")
+    if not autogroup.exists() or not enabled.exists() or enabled.read_text().strip() != "1":
+        return
     niceness = os.nice(0)
-    if niceness <= 0 or not autogroup.exists():
+    if niceness <= 0:
         return
     if os.getsid(0) != os.getpid():
         print(
             "note: under autogroup scheduling nice alone still takes a share of the CPU "
-            "from other sessions; start the run with `setsid nice -n 19 ...`",
+            "from other sessions; start the run with `setsid -w nice -n 19 ...`",
             file=sys.stderr,
         )
         return
