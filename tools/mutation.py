@@ -43,8 +43,8 @@ and *, << and >>, & and |, ^ and |) and a comparison by its boundary and its neg
 exceptions replaced, decorators removed.
 
 Numba. The physics kernels are ``@numba.njit(cache=True)`` and ``@physics_ufunc`` (a lazily
-built ``numba.vectorize``, cached too), and numba's on-disk cache checks only the timestamp of the kernel's own file, not of the
-kernels it inlines from other files (``rifds/flow.py`` inlines those of ``energy.py``). A
+built ``numba.vectorize``, cached too), and numba's on-disk cache checks only the timestamp
+of the kernel's own file, not of the kernels it inlines from other files (``rifds/flow.py`` inlines those of ``energy.py``). A
 mutant in a module with numba code therefore runs its tests with a new, empty
 ``NUMBA_CACHE_DIR``: every kernel the tests touch compiles again (correct, 10-30 s a
 mutant). ``NUMBA_DISABLE_JIT=1`` would be correct too, but the flight rollouts then run in
