@@ -44,12 +44,13 @@ exceptions replaced, decorators removed.
 
 Numba. The physics kernels are ``@numba.njit(cache=True)`` and ``@physics_ufunc`` (a lazily
 built ``numba.vectorize``, cached too), and numba's on-disk cache checks only the timestamp
-of the kernel's own file, not of the kernels it inlines from other files (``rifds/flow.py`` inlines those of ``energy.py``). A
-mutant in a module with numba code therefore runs its tests with a new, empty
-``NUMBA_CACHE_DIR``: every kernel the tests touch compiles again (correct, 10-30 s a
-mutant). ``NUMBA_DISABLE_JIT=1`` would be correct too, but the flight rollouts then run in
-the interpreter and the tests take minutes. A module without numba code shares one cache
-warmed by the baseline run, as its mutants cannot change any compiled kernel.
+of the kernel's own file, not of the kernels it inlines from other files (``rifds/flow.py``
+inlines those of ``energy.py``). A mutant in a module with numba code therefore runs its
+tests with a new, empty ``NUMBA_CACHE_DIR``: every kernel the tests touch compiles again
+(correct, 10-30 s a mutant). ``NUMBA_DISABLE_JIT=1`` would be correct too, but the flight
+rollouts then run in the interpreter and the tests take minutes. A module without numba code
+shares one cache warmed by the baseline run, as its mutants cannot change any compiled
+kernel.
 
 Run time on the project's 2-core machine, shared (one worker, ``nice -n 19``, load 3-5),
 measured: cost.py 64 mutants in 6.5 min; record/replay_checks.py 308 mutants, ~50 min
