@@ -728,3 +728,14 @@ def test_plan_and_fly_killed_keeps_its_log(tmp_path):
     assert log.step_count >= 20
     assert _state_checks_pass(log)
     assert _wait_gone(sitl_pid)
+
+
+def test_an_older_log_without_a_status_passes_when_the_file_is_whole(flight):
+    from dataclasses import replace
+
+    log = read_log(flight["path"])
+    older = replace(log, metadata={k: v for k, v in log.metadata.items() if k != "status"})
+    (result,) = run_checks(older, ["run_completed"])
+    assert result.passed is True and "without a status" in result.detail
+    (result,) = run_checks(log, ["run_completed"])
+    assert result.passed is True and result.detail == "completed"
