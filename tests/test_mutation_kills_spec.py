@@ -7,13 +7,17 @@ cells."""
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
+from pathlib import Path
 
 import pytest
 
 from suav_sitl.scenario import default_scenario_text
 from suav_sitl.sweep import SpecError, parse_spec
 from suav_sitl.sweep.spec import KEY_LENGTH
+
+PLAN = Path(__file__).resolve().parent / "fixtures" / "default-seed1-plan.json"
 
 
 def _error(text: str) -> str:
@@ -85,3 +89,172 @@ def test_a_cell_that_only_plans_keeps_the_key_it_had_before_flights_existed():
         pop_size=8,
         iterations=3,
     )
+
+
+def test_a_budget_at_its_limit_is_accepted_and_one_more_is_not():
+    from suav_sitl import limits
+
+    top = f"[budget]\npop_size = {limits.MAX_POP_SIZE}\niterations = {limits.MAX_ITERATIONS}"
+    spec = parse_spec(top)
+    assert (spec.pop_size, spec.iterations) == (limits.MAX_POP_SIZE, limits.MAX_ITERATIONS)
+    for key, most in (("pop_size", limits.MAX_POP_SIZE), ("iterations", limits.MAX_ITERATIONS)):
+        message = _error(f"[budget]\n{key} = {most + 1}")
+        assert f"budget.{key}: must be at most {most}, got {most + 1}" in message
+
+
+# ---------------------------------------------------------------------------- axes
+
+
+def test_only_a_sub_tables_own_fields_go_with_its_values_when_each_is_checked():
+    # Each value is fine on its own; the first start and the first goal together are not. The
+    # gust's values are checked with the other gust field only, so the spec parses and the
+    # combination is named when the cells are made.
+    spec = parse_spec(
+        """
+        [vary]
+        flight.start = [[100.0, 100.0], [0.0, 0.0]]
+        flight.goal = [[100.0, 100.0], [750.0, 750.0]]
+        wind.gust = { amplitude = 2.0, length = 40.0 }
+        """,
+        "spec.toml",
+    )
+    with pytest.raises(SpecError) as raised:
+        spec.cells()
+    message = str(raised.value)
+    assert message.startswith("spec.toml: with flight.start = [100.0, 100.0], ")
+    assert "must differ from the start by more than the arrival radius" in message
+
+
+def test_an_axis_names_its_section_and_its_field_in_the_section():
+    from suav_sitl.sweep.spec import Axis
+
+    gust = Axis("wind.gust.amplitude", (2.0,))
+    assert (gust.section, gust.key) == ("wind", "gust.amplitude")
+    tau = Axis("sky.tau_b", (0.3,))
+    assert (tau.section, tau.key) == ("sky", "tau_b")
+
+
+def test_cells_are_the_product_of_axes_methods_objectives_seeds_and_guidance_in_order():
+    spec = parse_spec(
+        """
+        methods = ["pso", "woa"]
+        objectives = ["time", "energy"]
+        seeds = [4, 9]
+        [budget]
+        pop_size = 6
+        iterations = 2
+        [vary]
+        sky.tau_b = [0.3, 0.6]
+        aircraft.mass = [2.5, 3.0]
+        [fly]
+        guidance = ["open-loop", "track"]
+        """
+    )
+    expected = list(
+        itertools.product(
+            (0.3, 0.6), (2.5, 3.0), ("pso", "woa"), ("time", "energy"), (4, 9), ("open-loop", "track")
+        )
+    )
+    cells = spec.cells()
+    assert spec.n_cells == len(cells) == len(expected) == 64
+    fields = ("sky.tau_b", "aircraft.mass", "method", "objective", "seed", "guidance")
+    assert [tuple(cell.inputs[f] for f in fields) for cell in cells] == expected
+    assert [cell.index for cell in cells] == list(range(64))
+    assert len({cell.key for cell in cells}) == 64
+    columns = (
+        ("scenario", "scenario_name", "site.local_time", "sky.tau_b", "aircraft.mass")
+        + ("method", "objective", "seed", "pop_size", "iterations", "guidance")
+    )
+    assert spec.input_columns == columns
+    assert all(tuple(cell.inputs) == columns for cell in cells)
+    assert all(cell.inputs["site.local_time"] == "12:00:00" for cell in cells)
+    assert all((cell.task.pop_size, cell.task.iterations) == (6, 2) for cell in cells)
+
+
+def test_a_departure_time_axis_is_the_time_column_and_a_planning_sweep_has_no_guidance():
+    spec = parse_spec("[vary]\nsite.local_time = [07:00:00, 09:30:00]\nsky.albedo = 0.3")
+    columns = ("scenario", "scenario_name", "site.local_time", "sky.albedo")
+    assert spec.input_columns == columns + ("method", "objective", "seed", "pop_size", "iterations")
+    cells = spec.cells()
+    assert [cell.inputs["site.local_time"] for cell in cells] == ["07:00:00", "09:30:00"]
+    assert all(tuple(cell.inputs) == spec.input_columns for cell in cells)
+    assert all(cell.task.guidance == "" and cell.task.plan_text == "" for cell in cells)
+
+
+def test_a_flying_cells_key_holds_its_guidance_and_its_plan():
+    spec = parse_spec('[budget]\npop_size = 8\niterations = 3\n[fly]\nguidance = ["track", "reactive"]')
+    cells = spec.cells()
+    base = {
+        "scenario": "@default",
+        "scenario_sha256": _sha256(default_scenario_text()),
+        "method": "iwoa",
+        "objective": "balanced",
+        "seed": 0,
+        "pop_size": 8,
+        "iterations": 3,
+    }
+    assert [cell.key for cell in cells] == [
+        _identity_key(**base, guidance=mode, plan_sha256=_sha256(""))
+        for mode in ("track", "reactive")
+    ]
+    assert [cell.task.guidance for cell in cells] == ["track", "reactive"]
+
+
+def test_a_fixed_plans_cells_take_its_settings_and_its_text_is_in_their_keys(tmp_path):
+    plan_text = PLAN.read_text()
+    plan = json.loads(plan_text)
+    (tmp_path / "plan.json").write_text(plan_text)
+    spec = parse_spec(
+        '[vary]\nsky.tau_b = [0.3, 0.5]\n[fly]\nplan = "plan.json"\nguidance = ["open-loop", "track"]',
+        "spec.toml",
+        tmp_path,
+    )
+    cells = spec.cells()
+    assert spec.n_cells == len(cells) == 4
+    settings = (plan["method"], plan["objective"], plan["seed"], plan["pop_size"], plan["max_iter"])
+    for cell in cells:
+        task = cell.task
+        assert (task.method, task.objective, task.seed, task.pop_size, task.iterations) == settings
+        assert task.plan_text == plan_text
+    first = cells[0]
+    assert first.key == _identity_key(
+        scenario="@default",
+        scenario_sha256=_sha256(first.task.scenario_text),
+        method=plan["method"],
+        objective=plan["objective"],
+        seed=plan["seed"],
+        pop_size=plan["pop_size"],
+        iterations=plan["max_iter"],
+        guidance="open-loop",
+        plan_sha256=_sha256(plan_text),
+    )
+    assert [cell.task.guidance for cell in cells] == ["open-loop", "track"] * 2
+
+
+# ---------------------------------------------------------------------------- values shown
+
+
+def test_a_value_is_shown_whole_up_to_sixty_characters_and_cut_after():
+    sixty = "a/" + "b" * 56  # its repr, with the quotes, is 60 characters
+    assert f"got {sixty!r}" in _error(f'name = "{sixty}"')
+    longer = sixty + "c"
+    message = _error(f'name = "{longer}"')
+    assert message.endswith(f"got {repr(longer)[:57]}...")
+
+
+@pytest.mark.parametrize(
+    ("text", "shown"),
+    [
+        ("site.local_time = [07:00:00, 07:00:00]", "value 07:00:00 is listed twice"),
+        ("site.date = [2017-06-01, 2017-06-01]", "value 2017-06-01 is listed twice"),
+    ],
+)
+def test_times_and_dates_are_shown_as_the_spec_writes_them(text, shown):
+    assert shown in _error(f"[vary]\n{text}")
+
+
+def test_table_values_are_json_text_and_dates_iso_text_in_the_table():
+    spec = parse_spec("[vary]\nflight.goal = [[700.0, 750.0]]\nsite.date = 2017-06-01")
+    (cell,) = spec.cells()
+    assert cell.inputs["flight.goal"] == "[700.0, 750.0]"
+    assert cell.inputs["site.date"] == "2017-06-01"
