@@ -258,3 +258,44 @@ def test_table_values_are_json_text_and_dates_iso_text_in_the_table():
     (cell,) = spec.cells()
     assert cell.inputs["flight.goal"] == "[700.0, 750.0]"
     assert cell.inputs["site.date"] == "2017-06-01"
+
+
+def test_a_bad_sub_table_value_is_named_and_not_its_sibling():
+    # length is checked first, with the first amplitude; the second amplitude is the bad one
+    message = _error("[vary]\nwind.gust = { length = [40.0], amplitude = [2.0, -1.0] }")
+    assert "vary.wind.gust.amplitude[1] = -1.0: " in message
+    assert "length[0]" not in message
+
+
+# ---------------------------------------------------------------------------- limits
+
+
+def test_as_many_seeds_as_an_axis_may_have_values_and_no_more():
+    from suav_sitl.sweep.ranges import MAX_AXIS_VALUES as most
+
+    assert parse_spec(f"seeds = {most}").seeds == tuple(range(most))
+    assert f"seeds: a number of seeds must lie in [1, {most}], got {most + 1}" in _error(
+        f"seeds = {most + 1}"
+    )
+    listed = parse_spec(f"seeds = {list(range(most))}").seeds
+    assert listed == tuple(range(most))
+    assert f"seeds: {most + 1} seeds is more than {most}" in _error(f"seeds = {list(range(most + 1))}")
+
+
+def test_an_axis_may_have_as_many_values_as_allowed_and_no_more(monkeypatch):
+    from suav_sitl.sweep import spec as spec_module
+
+    monkeypatch.setattr(spec_module, "MAX_AXIS_VALUES", 3)
+    assert parse_spec("[vary]\nsky.tau_b = [0.3, 0.4, 0.5]").axes[0].values == (0.3, 0.4, 0.5)
+    message = _error("[vary]\nsky.tau_b = [0.3, 0.4, 0.5, 0.6]")
+    assert "vary.sky.tau_b: 4 values is more than 3" in message
+
+
+def test_a_million_cells_are_accepted_and_one_more_is_not():
+    from suav_sitl.sweep.spec import MAX_CELLS
+
+    assert MAX_CELLS == 1_000_000 == 100_000 * 10 and MAX_CELLS + 1 == 9901 * 101
+    spec = parse_spec("seeds = 100000\n[vary]\nsky.tau_b = { start = 0.1, stop = 1.0, num = 10 }")
+    assert spec.n_cells == MAX_CELLS
+    message = _error("seeds = 9901\n[vary]\nsky.tau_b = { start = 0.1, stop = 1.1, num = 101 }")
+    assert message == "spec.toml: vary: 1000001 cells is more than 1000000; split the sweep"
