@@ -299,3 +299,55 @@ def test_a_million_cells_are_accepted_and_one_more_is_not():
     assert spec.n_cells == MAX_CELLS
     message = _error("seeds = 9901\n[vary]\nsky.tau_b = { start = 0.1, stop = 1.1, num = 101 }")
     assert message == "spec.toml: vary: 1000001 cells is more than 1000000; split the sweep"
+
+
+# ---------------------------------------------------------------------------- defaults, lists
+
+
+def test_what_a_spec_leaves_out_takes_its_defaults():
+    spec = parse_spec("", "when.toml")
+    assert spec.name == "when"  # the file's stem
+    assert spec.methods is None and spec.objectives == ("balanced",) and spec.seeds == (0,)
+    assert (spec.pop_size, spec.iterations) == (None, None)
+    assert spec.axes == () and spec.fly is None
+    (cell,) = spec.cells()
+    assert (cell.task.method, cell.task.objective, cell.task.seed) == ("iwoa", "balanced", 0)
+
+
+def test_one_option_alone_stands_for_the_list():
+    spec = parse_spec('methods = "pso"\nobjectives = "time"')
+    assert (spec.methods, spec.objectives) == (("pso",), ("time",))
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("methods = []", "methods: must be a non-empty list of: "),
+        ("methods = 3", "methods: must be a non-empty list of: "),
+        ("objectives = []", "objectives: must be a non-empty list of: "),
+        ("seeds = true", "seeds: must be a number of seeds"),
+        ("seeds = []", "seeds: must be a number of seeds"),
+        ('seeds = "3"', "seeds: must be a number of seeds"),
+        ("seeds = [0, true]", "seeds[1]: must be a non-negative integer, got True"),
+        ("seeds = [0, 1.5]", "seeds[1]: must be a non-negative integer, got 1.5"),
+        ("seeds = [0, 5, 7, 5]", "seeds[3]: seed 5 is listed twice"),
+        ("[budget]\niterations = 0", "budget.iterations: must be an integer of at least 1, got 0"),
+        ('[vary]\nplanner.pop_size = [10]', "vary.planner.pop_size: is set by the spec itself"),
+        ('[vary]\nplanner.iterations = [10]', "vary.planner.iterations: is set by the spec itself"),
+        ("[vary]\nsky = 5", "vary.sky: must be a table of field = values"),
+        ("[vary]\naircraft.mass = [2, 3, 2.0]", "vary.aircraft.mass[2]: value 2.0 is listed twice"),
+        (
+            "[vary]\nflight.goal = [[700.0, 750.0], [700, 750]]",
+            "vary.flight.goal[1]: value [700, 750] is listed twice",
+        ),
+        ("[vary]\nsky.tau_b = [{ a = 1 }, { a = 1 }]", "vary.sky.tau_b[1]: value {'a': 1} is listed"),
+    ],
+)
+def test_bad_lists_get_one_line(text, message):
+    assert message in _error(text)
+
+
+def test_the_smallest_budget_and_seed_are_accepted():
+    spec = parse_spec("seeds = [0]\n[budget]\npop_size = 5\niterations = 1")
+    assert (spec.seeds, spec.pop_size, spec.iterations) == ((0,), 5, 1)
+    assert parse_spec("seeds = 1").seeds == (0,)
