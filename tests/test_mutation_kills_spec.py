@@ -17,6 +17,7 @@ from suav_sitl.scenario import default_scenario_text
 from suav_sitl.sweep import SpecError, parse_spec
 from suav_sitl.sweep.spec import KEY_LENGTH
 
+BUDGET = "[budget]\npop_size = 8\niterations = 3\n"
 PLAN = Path(__file__).resolve().parent / "fixtures" / "default-seed1-plan.json"
 
 
@@ -79,7 +80,7 @@ def test_a_budget_that_is_not_an_integer_gets_one_line(key, value):
 
 
 def test_a_cell_that_only_plans_keeps_the_key_it_had_before_flights_existed():
-    (cell,) = parse_spec("[budget]\npop_size = 8\niterations = 3").cells()
+    (cell,) = parse_spec(BUDGET).cells()
     assert cell.key == _identity_key(
         scenario="@default",
         scenario_sha256=_sha256(default_scenario_text()),
@@ -150,21 +151,16 @@ def test_cells_are_the_product_of_axes_methods_objectives_seeds_and_guidance_in_
         guidance = ["open-loop", "track"]
         """
     )
-    expected = list(
-        itertools.product(
-            (0.3, 0.6), (2.5, 3.0), ("pso", "woa"), ("time", "energy"), (4, 9), ("open-loop", "track")
-        )
-    )
+    axes = [(0.3, 0.6), (2.5, 3.0), ("pso", "woa"), ("time", "energy"), (4, 9)]
+    expected = list(itertools.product(*axes, ("open-loop", "track")))
     cells = spec.cells()
     assert spec.n_cells == len(cells) == len(expected) == 64
     fields = ("sky.tau_b", "aircraft.mass", "method", "objective", "seed", "guidance")
     assert [tuple(cell.inputs[f] for f in fields) for cell in cells] == expected
     assert [cell.index for cell in cells] == list(range(64))
     assert len({cell.key for cell in cells}) == 64
-    columns = (
-        ("scenario", "scenario_name", "site.local_time", "sky.tau_b", "aircraft.mass")
-        + ("method", "objective", "seed", "pop_size", "iterations", "guidance")
-    )
+    inputs = ("scenario", "scenario_name", "site.local_time", "sky.tau_b", "aircraft.mass")
+    columns = inputs + ("method", "objective", "seed", "pop_size", "iterations", "guidance")
     assert spec.input_columns == columns
     assert all(tuple(cell.inputs) == columns for cell in cells)
     assert all(cell.inputs["site.local_time"] == "12:00:00" for cell in cells)
@@ -182,7 +178,7 @@ def test_a_departure_time_axis_is_the_time_column_and_a_planning_sweep_has_no_gu
 
 
 def test_a_flying_cells_key_holds_its_guidance_and_its_plan():
-    spec = parse_spec('[budget]\npop_size = 8\niterations = 3\n[fly]\nguidance = ["track", "reactive"]')
+    spec = parse_spec(BUDGET + '[fly]\nguidance = ["track", "reactive"]')
     cells = spec.cells()
     base = {
         "scenario": "@default",
@@ -205,7 +201,8 @@ def test_a_fixed_plans_cells_take_its_settings_and_its_text_is_in_their_keys(tmp
     plan = json.loads(plan_text)
     (tmp_path / "plan.json").write_text(plan_text)
     spec = parse_spec(
-        '[vary]\nsky.tau_b = [0.3, 0.5]\n[fly]\nplan = "plan.json"\nguidance = ["open-loop", "track"]',
+        '[vary]\nsky.tau_b = [0.3, 0.5]\n[fly]\nplan = "plan.json"\n'
+        'guidance = ["open-loop", "track"]',
         "spec.toml",
         tmp_path,
     )
@@ -271,7 +268,9 @@ def test_a_bad_sub_table_value_is_named_and_not_its_sibling():
 
 
 def test_as_many_seeds_as_an_axis_may_have_values_and_no_more():
-    from suav_sitl.sweep.ranges import MAX_AXIS_VALUES as most
+    from suav_sitl.sweep.ranges import MAX_AXIS_VALUES
+
+    most = MAX_AXIS_VALUES
 
     assert parse_spec(f"seeds = {most}").seeds == tuple(range(most))
     assert f"seeds: a number of seeds must lie in [1, {most}], got {most + 1}" in _error(
@@ -279,7 +278,8 @@ def test_as_many_seeds_as_an_axis_may_have_values_and_no_more():
     )
     listed = parse_spec(f"seeds = {list(range(most))}").seeds
     assert listed == tuple(range(most))
-    assert f"seeds: {most + 1} seeds is more than {most}" in _error(f"seeds = {list(range(most + 1))}")
+    too_many = _error(f"seeds = {list(range(most + 1))}")
+    assert f"seeds: {most + 1} seeds is more than {most}" in too_many
 
 
 def test_an_axis_may_have_as_many_values_as_allowed_and_no_more(monkeypatch):
@@ -332,15 +332,15 @@ def test_one_option_alone_stands_for_the_list():
         ("seeds = [0, 1.5]", "seeds[1]: must be a non-negative integer, got 1.5"),
         ("seeds = [0, 5, 7, 5]", "seeds[3]: seed 5 is listed twice"),
         ("[budget]\niterations = 0", "budget.iterations: must be an integer of at least 1, got 0"),
-        ('[vary]\nplanner.pop_size = [10]', "vary.planner.pop_size: is set by the spec itself"),
-        ('[vary]\nplanner.iterations = [10]', "vary.planner.iterations: is set by the spec itself"),
+        ("[vary]\nplanner.pop_size = [10]", "vary.planner.pop_size: is set by the spec itself"),
+        ("[vary]\nplanner.iterations = [10]", "vary.planner.iterations: is set by the spec itself"),
         ("[vary]\nsky = 5", "vary.sky: must be a table of field = values"),
         ("[vary]\naircraft.mass = [2, 3, 2.0]", "vary.aircraft.mass[2]: value 2.0 is listed twice"),
         (
             "[vary]\nflight.goal = [[700.0, 750.0], [700, 750]]",
             "vary.flight.goal[1]: value [700, 750] is listed twice",
         ),
-        ("[vary]\nsky.tau_b = [{ a = 1 }, { a = 1 }]", "vary.sky.tau_b[1]: value {'a': 1} is listed"),
+        ("[vary]\nsky.tau_b = [{ a = 1 }, { a = 1 }]", "vary.sky.tau_b[1]: value {'a': 1} is"),
     ],
 )
 def test_bad_lists_get_one_line(text, message):
