@@ -15,7 +15,6 @@ import pytest
 
 from suav_sitl.scenario import default_scenario_text
 from suav_sitl.sweep import SpecError, parse_spec
-from suav_sitl.sweep.spec import KEY_LENGTH
 
 BUDGET = "[budget]\npop_size = 8\niterations = 3\n"
 PLAN = Path(__file__).resolve().parent / "fixtures" / "default-seed1-plan.json"
@@ -31,10 +30,11 @@ def _error(text: str) -> str:
 
 
 def _identity_key(**identity) -> str:
-    """A cell's key from its identity, as the key is defined: the first KEY_LENGTH hex digits
-    of the sha256 of the identity's JSON with sorted keys."""
+    """A cell's key from its identity, as the key is defined: the first 20 hex digits (80 bits)
+    of the sha256 of the identity's JSON with sorted keys. Twenty, not KEY_LENGTH: the folders
+    of earlier sweeps hold cells named so, and a resume must find them."""
     digest = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
-    return digest[:KEY_LENGTH]
+    return digest[:20]
 
 
 def _sha256(text: str) -> str:
@@ -351,3 +351,20 @@ def test_the_smallest_budget_and_seed_are_accepted():
     spec = parse_spec("seeds = [0]\n[budget]\npop_size = 5\niterations = 1")
     assert (spec.seeds, spec.pop_size, spec.iterations) == ((0,), 5, 1)
     assert parse_spec("seeds = 1").seeds == (0,)
+
+
+def test_a_spec_and_its_axes_cannot_be_changed_once_read():
+    import dataclasses
+
+    spec = parse_spec("[vary]\nsky.tau_b = [0.3, 0.5]")
+    (axis,) = spec.axes
+    assert hash(axis) == hash(type(axis)("sky.tau_b", (0.3, 0.5)))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        axis.values = (0.7,)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.seeds = (0, 1)
+    cell = spec.cells()[0]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cell.task.seed = 1
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cell.index = 5
