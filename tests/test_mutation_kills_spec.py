@@ -59,11 +59,14 @@ def test_a_name_that_is_not_a_non_empty_string_gets_one_line(text, message):
 # ---------------------------------------------------------------------------- seeds
 
 
-def test_the_largest_seed_toml_can_write_is_accepted():
-    largest = 2**63 - 1  # TOML's integers are signed 64-bit
+def test_seeds_are_the_non_negative_signed_64_bit_integers():
+    largest = 2**63 - 1  # TOML's integers are signed 64-bit (Python's reader takes any)
     spec = parse_spec(f"seeds = [0, {largest}]")
     assert spec.seeds == (0, largest)
     assert [cell.task.seed for cell in spec.cells()] == [0, largest]
+    for seed in (-1, 2**63):
+        message = _error(f"seeds = [0, {seed}]")
+        assert f"seeds[1]: must be a non-negative integer, got {seed}" in message
 
 
 # ---------------------------------------------------------------------------- budget
