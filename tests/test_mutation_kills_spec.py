@@ -371,3 +371,19 @@ def test_a_spec_and_its_axes_cannot_be_changed_once_read():
         cell.task.seed = 1
     with pytest.raises(dataclasses.FrozenInstanceError):
         cell.index = 5
+
+
+def test_two_cells_of_the_same_plan_are_refused():
+    # parse_spec refuses repeated values, so a spec with two equal cells can only be made by
+    # hand; the expansion still refuses it rather than plan one cell twice
+    import dataclasses
+
+    from suav_sitl.sweep.spec import Axis
+
+    spec = parse_spec("[vary]\nsky.tau_b = [0.3, 0.5]", "spec.toml")
+    twice = dataclasses.replace(spec, axes=(Axis("sky.tau_b", (0.3, 0.5, 0.3)),))
+    with pytest.raises(SpecError) as raised:
+        twice.cells()
+    message = str(raised.value)
+    assert message.startswith("spec.toml: cells 0 and 2 are the same plan (scenario = '@default', ")
+    assert message.endswith("); remove the duplicate scenario or value")
