@@ -91,6 +91,7 @@ _OPT = [
 _SWEEP = [
     "tests/test_sweep_spec.py",
     "tests/test_sweep_resume.py",
+    "tests/test_sweep_wind.py",  # the [fly] table and the guidance of flying cells
     "tests/test_properties_more.py",
     "tests/test_sweep.py",
     "-k",
