@@ -259,11 +259,17 @@ def _cosmic(work: Path, *args: str) -> str:
 
 
 def _baseline(work: Path, module: str) -> float:
+    """Seconds the module's tests take unmutated, compiling as a mutant does: with a fresh
+    numba cache for a module with kernels (a resumed session's copy keeps a warm cache, whose
+    baseline would be a fraction of a mutant's run and its timeout too short)."""
     start = time.monotonic()
     cmd = [sys.executable, *PYTEST, *test_args(module, work)]
     env = dict(os.environ, PYTHONPATH=str(work))
-    if subprocess.run(cmd, cwd=work, env=env, check=False).returncode != 0:
-        sys.exit(f"{module}: its tests fail unmutated; fix them first")
+    with tempfile.TemporaryDirectory(prefix="numba-") as fresh:
+        if uses_numba(work / module):
+            env["NUMBA_CACHE_DIR"] = fresh
+        if subprocess.run(cmd, cwd=work, env=env, check=False).returncode != 0:
+            sys.exit(f"{module}: its tests fail unmutated; fix them first")
     return time.monotonic() - start
 
 
