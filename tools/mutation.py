@@ -11,8 +11,9 @@ What it does, for the module given:
 1. copies the package, tests, tools, examples, docs, logs and pyproject.toml into
    ``$TMPDIR/suav-mutation/<module>/``, so that the mutants (cosmic-ray edits the source in
    place) never touch the work tree;
-2. runs the module's tests (``test_args``) once unmutated, which must pass, and sets the
-   per-mutant timeout to ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline)`` seconds;
+2. runs the module's tests (``test_args``) once unmutated, which must pass (compiling with
+   a fresh numba cache, as a mutant does), and sets the per-mutant timeout to
+   ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline)`` seconds;
 3. makes a cosmic-ray session (``cosmic-ray init``, then ``cr-filter-operators`` with the
    operators of ``operator_exclusions``) and runs its mutants one at a time, in random
    order, as cosmic-ray's local distributor does; with ``--minutes`` it stops between two
