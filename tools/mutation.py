@@ -11,8 +11,9 @@ What it does, for the module given:
 1. copies the package, tests, tools, examples, docs, logs and pyproject.toml into
    ``$TMPDIR/suav-mutation/<module>/``, so that the mutants (cosmic-ray edits the source in
    place) never touch the work tree;
-2. runs the module's tests (``test_args``) once unmutated, which must pass, and sets the
-   per-mutant timeout to ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline)`` seconds;
+2. runs the module's tests (``test_args``) once unmutated, which must pass (compiling with
+   a fresh numba cache, as a mutant does), and sets the per-mutant timeout to
+   ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline)`` seconds;
 3. makes a cosmic-ray session (``cosmic-ray init``, then ``cr-filter-operators`` with the
    operators of ``operator_exclusions``) and runs its mutants one at a time, in random
    order, as cosmic-ray's local distributor does; with ``--minutes`` it stops between two
@@ -262,11 +263,17 @@ def _cosmic(work: Path, *args: str) -> str:
 
 
 def _baseline(work: Path, module: str) -> float:
+    """Seconds the module's tests take unmutated, compiling as a mutant does: with a fresh
+    numba cache for a module with kernels (a resumed session's copy keeps a warm cache, whose
+    baseline would be a fraction of a mutant's run and its timeout too short)."""
     start = time.monotonic()
     cmd = [sys.executable, *PYTEST, *test_args(module, work)]
     env = dict(os.environ, PYTHONPATH=str(work))
-    if subprocess.run(cmd, cwd=work, env=env, check=False).returncode != 0:
-        sys.exit(f"{module}: its tests fail unmutated; fix them first")
+    with tempfile.TemporaryDirectory(prefix="numba-") as fresh:
+        if uses_numba(work / module):
+            env["NUMBA_CACHE_DIR"] = fresh
+        if subprocess.run(cmd, cwd=work, env=env, check=False).returncode != 0:
+            sys.exit(f"{module}: its tests fail unmutated; fix them first")
     return time.monotonic() - start
 
 
