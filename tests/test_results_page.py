@@ -10,10 +10,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 from results_page import MARKER, write_page  # noqa: E402
 
 
-def test_a_new_page_is_the_table_alone(tmp_path):
+def test_a_new_page_is_the_table_and_the_marker(tmp_path):
     page = tmp_path / "bench.md"
     write_page(page, ["# Bench", "", "| a | 1 |"])
-    assert page.read_text() == "# Bench\n\n| a | 1 |\n"
+    assert page.read_text() == f"# Bench\n\n| a | 1 |\n\n{MARKER}\n"
+    write_page(page, ["# Bench", "", "| a | 2 |"])  # and the marker stays, once
+    assert page.read_text() == f"# Bench\n\n| a | 2 |\n\n{MARKER}\n"
 
 
 def test_a_page_without_the_marker_keeps_its_old_text_below(tmp_path):

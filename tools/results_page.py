@@ -1,9 +1,10 @@
 """Results pages that a benchmark rewrites in part: the top is its own, the rest is kept.
 
 A page in ``tools/results/`` holds the table the benchmark writes on every run and, below a
-marker line, the sections written by hand (before-and-after comparisons, findings). A run
-replaces what is above the marker and keeps what is below. A page without the marker keeps
-all of its old text below the new table, so a run never loses what was written.
+marker line (always written, so that a page has a place for them), the sections written by
+hand (before-and-after comparisons, findings). A run replaces what is above the marker and
+keeps what is below. A page without the marker keeps all of its old text below the new
+table, so a run never loses what was written.
 """
 
 from __future__ import annotations
@@ -24,6 +25,4 @@ def write_page(path: Path, lines: list[str]) -> None:
         kept = old.split(MARKER, 1)[1] if MARKER in old else "\n\n" + old
     path.parent.mkdir(parents=True, exist_ok=True)
     top = "\n".join(lines).rstrip("\n")
-    path.write_text(
-        f"{top}\n\n{MARKER}{kept.rstrip()}\n" if kept.strip() else f"{top}\n", encoding="utf-8"
-    )
+    path.write_text(f"{top}\n\n{MARKER}{kept.rstrip()}\n", encoding="utf-8")
