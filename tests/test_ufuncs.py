@@ -26,6 +26,12 @@ def physics_ufuncs() -> list[tuple[str, LazyUfunc]]:
     ]
 
 
+def run_python(code: str) -> str:
+    """What a fresh interpreter prints running ``code``."""
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return out.stdout.strip()
+
+
 def test_the_physics_formulas_are_lazy_ufuncs():
     names = {name.rsplit(".", 1)[1] for name, _ in physics_ufuncs()}
     assert {"turn_rate", "clamp_bank", "shaft_power", "beam_on_wing", "wrap_angle"} <= names
@@ -40,8 +46,7 @@ def test_importing_the_physics_builds_no_ufunc_loop():
         "         if isinstance(v, LazyUfunc) and v.built]\n"
         "print(len(built))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
-    assert out.stdout.strip() == "0"
+    assert run_python(code) == "0"
 
 
 @pytest.mark.parametrize("name, lazy", physics_ufuncs(), ids=lambda v: str(v))
@@ -106,8 +111,7 @@ def test_the_vehicle_builds_its_formulas_before_its_first_step():
         "names = ('clamp_bank', 'wrap_angle', 'turn_rate', 'bank_for_turn_rate', 'turn_radius')\n"
         "print(all(getattr(dynamics, n).built for n in names))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
-    assert out.stdout.strip() == "True"
+    assert run_python(code) == "True"
 
 
 def test_the_first_calls_from_two_threads_at_once_both_succeed():
