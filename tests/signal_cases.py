@@ -69,24 +69,44 @@ def _children_or_self(pid: int) -> list[int]:
     return [] if state == "Z" else [pid]
 
 
+#: The two ways a round runs ``plan-and-fly``: planning first (small budget), or flying
+#: the fixture plan.
+PLANNING = ("--pop", "5", "--iters", "2")
+FLYING = ("--plan", str(FIXTURE_PLAN))
+#: Seconds an uninterrupted run of each way takes on this machine, measured on first use.
+_DURATIONS: dict[tuple[str, ...], float] = {}
+
+
+def run_duration(way: tuple[str, ...], folder: Path, python: str = sys.executable) -> float:
+    """Seconds [s] an uninterrupted ``plan-and-fly --log`` of ``way`` takes here (measured
+    once per process, in ``folder``): the signal of a round falls at a random fraction of
+    it, so that most rounds are interrupted on a fast machine and a slow one alike."""
+    if way not in _DURATIONS:
+        folder.mkdir(parents=True, exist_ok=True)
+        command = [python, "-m", "suav_sitl", "plan-and-fly", "--log", "timed.mcap", *way]
+        start = time.monotonic()
+        subprocess.run(command, cwd=folder, check=True, capture_output=True, timeout=300)
+        _DURATIONS[way] = time.monotonic() - start
+    return _DURATIONS[way]
+
+
 def one_round(rng: random.Random, folder: Path, counts: Counts, python: str = sys.executable):
-    """One kill round in ``folder`` (made here); adds to ``counts``."""
+    """One kill round in ``folder`` (made here); adds to ``counts``. The signal comes
+    after a random fraction (0.02 to 1.1) of an uninterrupted run's :func:`run_duration`."""
     from suav_sitl.record.reader import read_log
 
+    way = PLANNING if rng.random() < 1 / 3 else FLYING
+    duration = run_duration(way, folder.parent / "timed", python)
     folder.mkdir(parents=True)
     tmp = folder / "tmp"
     tmp.mkdir()
     log = folder / "flight.mcap"
-    command = [python, "-m", "suav_sitl", "plan-and-fly", "--log", str(log)]
-    if rng.random() < 1 / 3:
-        command += ["--pop", "5", "--iters", "2"]
-    else:
-        command += ["--plan", str(FIXTURE_PLAN)]
+    command = [python, "-m", "suav_sitl", "plan-and-fly", "--log", str(log), *way]
     env = {**os.environ, "TMPDIR": str(tmp)}
     parent = subprocess.Popen(
         command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=folder
     )
-    delay = rng.uniform(0.2, 12.0)
+    delay = rng.uniform(0.02, 1.1) * duration
     kind = rng.choice((signal.SIGTERM, signal.SIGKILL))
     deadline = time.monotonic() + delay
     children: set[int] = set()

@@ -739,3 +739,70 @@ def test_an_older_log_without_a_status_passes_when_the_file_is_whole(flight):
     assert result.passed is True and "without a status" in result.detail
     (result,) = run_checks(log, ["run_completed"])
     assert result.passed is True and result.detail == "completed"
+
+
+def _shadow_scenes(path: Path) -> list[tuple[int, bytes]]:
+    """Each ``/scene/shadows`` message of a log: (log time [ns], its bytes)."""
+    with open(path, "rb") as stream:
+        return [
+            (message.log_time, message.data)
+            for _, _, message in make_reader(stream).iter_messages(topics=["/scene/shadows"])
+        ]
+
+
+def _count_shadow_drawings(monkeypatch) -> list[int]:
+    from suav_sitl.record import scene_messages
+
+    drawn = [0]
+    draw = scene_messages.shadows_update
+
+    def counting(*args):
+        drawn[0] += 1
+        return draw(*args)
+
+    monkeypatch.setattr(scene_messages, "shadows_update", counting)
+    return drawn
+
+
+def _moving_sun(samples, rise: float) -> dict:
+    """``samples`` with the sun's elevation raised by up to ``rise`` [rad] over the flight."""
+    samples = dict(samples)
+    samples["sun_elevation"] = samples["sun_elevation"] + np.linspace(0, rise, len(samples["t"]))
+    return samples
+
+
+def _record_with_and_without_plan(folder: Path, planned, flown, drawn) -> tuple[int, int]:
+    """Record ``flown`` to ahead.mcap with a recorder given the plan of ``planned``, and to
+    in-flight.mcap with one given no plan; the shadow scenes the first drew when it opened
+    and in its step loop."""
+    with FlightRecorder(folder / "ahead.mcap", SCENARIO, plan=_plan(planned)) as recorder:
+        ahead = drawn[0]
+        recorder.record_samples(flown)
+        in_flight = drawn[0] - ahead
+    with FlightRecorder(folder / "in-flight.mcap", SCENARIO) as recorder:
+        recorder.record_samples(flown)
+    return ahead, in_flight
+
+
+def test_the_plans_shadow_scenes_are_drawn_before_the_flight(tmp_path, monkeypatch):
+    """A recorder given the plan draws the plan's shadow scenes when it opens; a flight
+    under the same suns writes those, byte for byte as if drawn in its step loop, and draws
+    none there."""
+    samples = _moving_sun(dynamics.fly_banks(SCENARIO, COMMANDS), rise=0.05)
+    drawn = _count_shadow_drawings(monkeypatch)
+    ahead, in_flight = _record_with_and_without_plan(tmp_path, samples, samples, drawn)
+    redraws = len(scene.shadow_redraws(samples["sun_elevation"], samples["sun_azimuth"]))
+    assert redraws >= 5  # 0.05 rad of sun at a redraw every 0.5 deg
+    assert (ahead, in_flight, drawn[0]) == (redraws, 0, 2 * redraws)
+    written = _shadow_scenes(tmp_path / "ahead.mcap")
+    assert len(written) == redraws
+    assert written == _shadow_scenes(tmp_path / "in-flight.mcap")
+
+
+def test_a_flight_under_other_suns_draws_its_own_shadows(tmp_path, monkeypatch):
+    planned = _moving_sun(dynamics.fly_banks(SCENARIO, COMMANDS), rise=0.05)
+    flown = {**planned, "sun_elevation": planned["sun_elevation"] + 1e-3}
+    drawn = _count_shadow_drawings(monkeypatch)
+    _, in_flight = _record_with_and_without_plan(tmp_path, planned, flown, drawn)
+    assert in_flight == len(scene.shadow_redraws(flown["sun_elevation"], flown["sun_azimuth"]))
+    assert _shadow_scenes(tmp_path / "ahead.mcap") == _shadow_scenes(tmp_path / "in-flight.mcap")

@@ -151,21 +151,27 @@ def shadow_regions(scenario: Scenario, sun: SunPosition) -> Iterator[tuple[Build
         yield building, shadow_polygon(building, sun, scenario.flight.height, SCENE.shadow_points)
 
 
-def shadow_redraws(elevation: np.ndarray, azimuth: np.ndarray) -> list[int]:
+def shadow_redraws(
+    elevation: np.ndarray, azimuth: np.ndarray, step: float | None = None
+) -> list[int]:
     """The steps at which the shadows are redrawn: the first, then each one where the sun
-    has moved :attr:`SceneStyle.shadow_update` in elevation or azimuth since the last."""
+    has moved ``step`` [rad] (default :attr:`SceneStyle.shadow_update`) in elevation or
+    azimuth since the last."""
     suns = zip(np.asarray(elevation).tolist(), np.asarray(azimuth).tolist(), strict=True)
     steps, last = [], None
     for k, sun in enumerate(suns):
-        if last is None or sun_moved(last, sun):
+        if last is None or sun_moved(last, sun, step):
             steps.append(k)
             last = sun
     return steps
 
 
-def sun_moved(last: tuple[float, float], sun: tuple[float, float]) -> bool:
-    """Whether the sun (elevation, azimuth) [rad] has moved enough to redraw the shadows."""
-    step = SCENE.shadow_update
+def sun_moved(
+    last: tuple[float, float], sun: tuple[float, float], step: float | None = None
+) -> bool:
+    """Whether the sun (elevation, azimuth) [rad] has moved ``step`` [rad] (default
+    :attr:`SceneStyle.shadow_update`) since ``last``, enough to redraw the shadows."""
+    step = SCENE.shadow_update if step is None else step
     return abs(sun[0] - last[0]) >= step or abs(sun[1] - last[1]) >= step
 
 

@@ -110,6 +110,14 @@ def shadows_update(scenario: Scenario, sun: SunPosition, t_ns: int) -> SceneUpda
     return update
 
 
+def restamp(update: SceneUpdate, t_ns: int) -> SceneUpdate:
+    """``update`` with every entity stamped ``t_ns`` [ns], as :func:`shadows_update` stamps
+    them (so a scene drawn before it was due can be written at its time)."""
+    for entity in update.entities:
+        entity.timestamp.FromNanoseconds(t_ns)
+    return update
+
+
 def _sun_arrow(scenario: Scenario, east: float, north: float, up: float) -> ArrowPrimitive:
     """An arrow along the sun direction (``enu``), from the goal at flight height."""
     length = SCENE.sun_arrow_length

@@ -254,8 +254,7 @@ class StepEncoder:
         )
         batch.steps.append((t_ns, messages))
         sun = (float(record["sun_elevation"]), float(record["sun_azimuth"]))
-        last, step = self._shadow_sun, self.shadow_update
-        if last is None or abs(sun[0] - last[0]) >= step or abs(sun[1] - last[1]) >= step:
+        if self._shadow_sun is None or scene.sun_moved(self._shadow_sun, sun, self.shadow_update):
             self._shadow_sun = sun
             batch.shadows.append((t_ns, SunPosition(np.float64(sun[0]), np.float64(sun[1]))))
 

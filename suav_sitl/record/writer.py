@@ -64,10 +64,12 @@ from threading import get_ident
 from time import monotonic
 from typing import Any
 
+import numpy as np
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.LocationFix_pb2 import LocationFix
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap_protobuf.schema import build_file_descriptor_set
 
@@ -94,6 +96,7 @@ from suav_sitl.record.metadata import (
 from suav_sitl.record.recorder import DIRECTIONS, DOWNLINK, UPLINK, RecorderBase
 from suav_sitl.record.steps import FRAME, STEP, StepEncoder, ns
 from suav_sitl.scenario import Scenario
+from suav_sitl.sun import SunPosition
 
 __all__ = [
     "DIRECTIONS",
@@ -224,6 +227,8 @@ class FlightRecorder(RecorderBase):
         self._queue: deque = deque()  # steps and frames not yet encoded (see record_step)
         self._queued_steps = 0
         self._step_channels: tuple[int, ...] | None = None
+        #: Shadow scenes drawn ahead of the flight, by sun (elevation, azimuth) [rad].
+        self._shadow_scenes: dict[tuple[float, float], SceneUpdate] = {}
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = DirectFile(self.path)
         self._writer = ChunkedWriter(
@@ -402,6 +407,25 @@ class FlightRecorder(RecorderBase):
         finally:
             self._leave_write()
         self.add_metadata("plan", plan_metadata(plan))
+        self._draw_shadows_ahead(plan.samples)
+
+    def _draw_shadows_ahead(self, samples: Mapping[str, np.ndarray]) -> None:
+        """Draw now the shadow scenes that a flight of ``samples`` redraws (the first one
+        imports scipy's hull, about half a second; each takes a few ms): a flight that sees
+        the same suns, as a plan's own flight does in lockstep, takes them from here
+        instead of drawing them in its step loop."""
+        elevation, azimuth = samples["sun_elevation"], samples["sun_azimuth"]
+        for k in scene.shadow_redraws(elevation, azimuth, self._encoder.shadow_update):
+            sun = SunPosition(np.float64(elevation[k]), np.float64(azimuth[k]))
+            update = scene_messages.shadows_update(self.scenario, sun, 0)
+            self._shadow_scenes[float(sun.elevation), float(sun.azimuth)] = update
+
+    def _shadows_update(self, sun: SunPosition, t_ns: int) -> SceneUpdate:
+        """``/scene/shadows`` for ``sun`` at log time ``t_ns``: drawn ahead, else now."""
+        update = self._shadow_scenes.get((float(sun.elevation), float(sun.azimuth)))
+        if update is None:
+            return scene_messages.shadows_update(self.scenario, sun, t_ns)
+        return scene_messages.restamp(update, t_ns)
 
     def record_buildings(self, t: float = 0.0) -> None:
         """The scenario's buildings as superquadric meshes on ``/scene/buildings``."""
@@ -494,9 +518,7 @@ class FlightRecorder(RecorderBase):
         for t_ns, messages in batch.steps:
             self._writer.add_step(channels, self._sequence, t_ns, messages)
         for t_ns, sun in batch.shadows:
-            self._write(
-                TOPIC_SHADOWS, scene_messages.shadows_update(self.scenario, sun, t_ns), t_ns
-            )
+            self._write(TOPIC_SHADOWS, self._shadows_update(sun, t_ns), t_ns)
         if batch.frames:
             channel = self._channel(TOPIC_MAVLINK, schemas.MavlinkFrame)
             self._sequence[channel] = self._writer.add_messages(

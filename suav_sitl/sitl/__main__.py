@@ -7,6 +7,8 @@ start; ``plan-and-fly`` starts its child this way).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import signal
 import sys
 
@@ -33,5 +35,16 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def exit_now(code: int) -> None:
+    """Flush the standard streams and end the process with ``code``, skipping the
+    interpreter's teardown: with numba and LLVM loaded it takes about 0.2 s, which
+    ``plan-and-fly`` would wait for after every flight. By then :func:`main` has closed all
+    that the vehicle holds (its sockets; it writes no files)."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # closed or broken: nothing to save
+            stream.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    exit_now(main())
