@@ -1,3 +1,3 @@
-from suav_sitl.cli import main
+from suav_sitl.cli import entry
 
-raise SystemExit(main())
+entry()

@@ -11,8 +11,10 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
+from typing import NoReturn
 
 from suav_sitl.commands.common import Parser
 from suav_sitl.errors import UserError
@@ -109,5 +111,16 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> NoReturn:
+    """The ``suav-sitl`` program: :func:`main`, then the exit, without the interpreter's
+    last garbage collections over every object the command left (``gc.freeze``): with
+    numba, scipy and pandas loaded they take 0.2-0.7 s after each command. Whatever holds
+    a resource (a log, a socket, a child process) has been closed by the command itself,
+    and the objects that are not collected are only memory, which the process returns."""
+    code = main()
+    gc.freeze()
+    raise SystemExit(code)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    entry()

@@ -8,6 +8,7 @@ import argparse
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -300,3 +301,23 @@ def test_help_imports_nothing_heavy(argv):
         f"    main({argv!r})"
     )
     assert imported_after(code) == []
+
+
+def test_the_program_exits_with_the_commands_status_and_skips_the_last_collections(
+    monkeypatch,
+):
+    """``suav-sitl`` (the console script, and ``python -m suav_sitl``) runs ``cli.entry``:
+    main's exit status, after ``gc.freeze`` (the interpreter's last collections over the
+    loaded libraries took 0.2-0.7 s after each command)."""
+    import tomllib
+
+    from suav_sitl import cli
+
+    pyproject = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
+    assert pyproject["project"]["scripts"]["suav-sitl"] == "suav_sitl.cli:entry"
+    frozen = []
+    monkeypatch.setattr(cli, "main", lambda: 3)
+    monkeypatch.setattr(cli.gc, "freeze", lambda: frozen.append(True))
+    with pytest.raises(SystemExit) as ended:
+        cli.entry()
+    assert ended.value.code == 3 and frozen == [True]
