@@ -26,6 +26,7 @@ from suav_sitl import dynamics
 from suav_sitl.buildings import gamma
 from suav_sitl.cli import main
 from suav_sitl.errors import UserError
+from suav_sitl.flight_record import record_at
 from suav_sitl.plan import SAMPLE_FIELDS, Plan
 from suav_sitl.record import (
     DOWNLINK,
@@ -806,3 +807,52 @@ def test_a_flight_under_other_suns_draws_its_own_shadows(tmp_path, monkeypatch):
     _, in_flight = _record_with_and_without_plan(tmp_path, planned, flown, drawn)
     assert in_flight == len(scene.shadow_redraws(flown["sun_elevation"], flown["sun_azimuth"]))
     assert _shadow_scenes(tmp_path / "ahead.mcap") == _shadow_scenes(tmp_path / "in-flight.mcap")
+
+
+def test_a_steps_fix_is_the_one_given_and_converted_about_the_site_where_not(tmp_path):
+    """``record_step``'s latitude, longitude and altitude: written as given; a missing
+    latitude or longitude converted from the local position about the site (the ground at
+    height 0), with the altitude too unless given; a missing altitude alone is z."""
+    samples = dynamics.fly_banks(SCENARIO, COMMANDS[:40])
+    site = SCENARIO.site
+    lat, lon, height = pymap3d.enu2geodetic(
+        samples["y"], samples["x"], samples["z"], site.latitude_deg, site.longitude_deg, 0.0
+    )
+    z = samples["z"]
+    cases = [  # (the fix given, the fix written at step k)
+        ({"latitude": 60.5, "longitude": 24.5, "altitude": 123.0}, lambda k: (60.5, 24.5, 123.0)),
+        ({}, lambda k: (lat[k], lon[k], height[k])),
+        ({"latitude": 60.5, "longitude": 24.5}, lambda k: (60.5, 24.5, z[k])),
+        ({"altitude": 123.0}, lambda k: (lat[k], lon[k], 123.0)),
+        ({"latitude": 60.5, "altitude": 123.0}, lambda k: (60.5, lon[k], 123.0)),
+    ]
+    path = tmp_path / "fixes.mcap"
+    with FlightRecorder(path, SCENARIO) as recorder:
+        for k in range(len(samples["t"])):
+            recorder.record_step(record_at(samples, k), **cases[k % len(cases)][0])
+    fix = read_log(path).channels["/vehicle/fix"]
+    for k in range(len(samples["t"])):
+        latitude, longitude, altitude = cases[k % len(cases)][1](k)
+        assert fix["latitude"][k] == pytest.approx(latitude, abs=1e-10), k
+        assert fix["longitude"][k] == pytest.approx(longitude, abs=1e-10), k
+        assert fix["altitude"][k] == pytest.approx(altitude, abs=1e-6), k
+
+
+def test_steps_that_give_their_fix_are_not_converted(tmp_path, monkeypatch):
+    """``plan-and-fly --log`` gives every step its fix (the vehicle's own): the recorder
+    then converts none, in its flight loop."""
+    from suav_sitl.geodesy import LocalFrame
+
+    conversions = []
+    convert = LocalFrame.to_geodetic
+    monkeypatch.setattr(
+        LocalFrame, "to_geodetic", lambda *args: conversions.append(1) or convert(*args)
+    )
+    samples = dynamics.fly_banks(SCENARIO, COMMANDS[:70])
+    with FlightRecorder(tmp_path / "given.mcap", SCENARIO) as recorder:
+        for k in range(len(samples["t"])):
+            recorder.record_step(record_at(samples, k), latitude=60.0, longitude=24.0, altitude=1.0)
+    assert conversions == []
+    with FlightRecorder(tmp_path / "converted.mcap", SCENARIO) as recorder:
+        recorder.record_samples(samples)
+    assert len(conversions) >= 1

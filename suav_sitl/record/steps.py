@@ -205,24 +205,25 @@ class StepEncoder:
 
     def _fixes(self, steps: list[tuple]) -> list[tuple[float, float, float]]:
         """(latitude, longitude, altitude) of queued steps: the given ones, else the local
-        position converted about the site (the ground there at height 0)."""
-        if not steps:
-            return []
-        xyz = np.array([s[1][k] for s in steps for k in ("x", "y", "z")], dtype=float)
-        x, y, z = xyz.reshape(-1, 3).T
-        lat, lon, height = (v.tolist() for v in self._frame.to_geodetic(x, y, z))
-        fixes = list(zip(lat, lon, height, strict=True))
+        position converted about the site (the ground there at height 0), in one call for
+        the steps that lack a latitude or longitude; an altitude alone missing is z."""
+        lacking = [k for k, step in enumerate(steps) if step[4] is None or step[5] is None]
+        converted = {}
+        if lacking:
+            xyz = np.array([[steps[k][1][c] for c in "xyz"] for k in lacking], dtype=float)
+            geodetic = (v.tolist() for v in self._frame.to_geodetic(*xyz.T))
+            converted = dict(zip(lacking, zip(*geodetic, strict=True), strict=True))
+        fixes = []
         for k, step in enumerate(steps):
             latitude, longitude, altitude = step[4:7]
-            if latitude is None and longitude is None and altitude is None:
-                continue  # the common case: all converted
-            if latitude is None or longitude is None:
-                latitude = lat[k] if latitude is None else latitude
-                longitude = lon[k] if longitude is None else longitude
-                altitude = height[k] if altitude is None else altitude
+            if k in converted:
+                lat, lon, height = converted[k]
+                latitude = lat if latitude is None else latitude
+                longitude = lon if longitude is None else longitude
+                altitude = height if altitude is None else altitude
             elif altitude is None:
-                altitude = float(z[k])
-            fixes[k] = (latitude, longitude, altitude)
+                altitude = float(step[1]["z"])
+            fixes.append((latitude, longitude, altitude))
         return fixes
 
     def _step(self, batch, record, bank_command, bank_limit, latitude, longitude, altitude):
