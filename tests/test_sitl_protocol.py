@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import random
 import socket
 import struct
@@ -365,3 +366,32 @@ def test_realtime_roll_commands_wait_for_their_step(scenario):
             server._step()
             banks.append(server.vehicle.record["bank"])
     assert banks == pytest.approx([0.5, 0.5, 0.3, 0.3, -0.2, -0.2], abs=1e-9)
+
+
+def test_the_peer_due_fewest_messages_gets_its_set_first_each_message_packed_once(scenario):
+    """A lockstep ground link, due its exact records alone at most steps, gets them before
+    the whole set is built and packed for an ``--out`` ground station that watches (which
+    ``targets()`` lists first); a message both are due is packed (and numbered) once."""
+    from suav_sitl.sitl.link import free_udp_port
+    from suav_sitl.sitl.server import SitlServer
+    from suav_sitl.sitl.telemetry import TELEMETRY_IDS
+
+    watcher, flier = ("127.0.0.1", 50001), ("127.0.0.1", 50002)
+    tunnel = mavlink.MAVLINK_MSG_ID_TUNNEL
+    with SitlServer(scenario, free_udp_port(), speed=None, outs=(watcher,)) as server:
+        server.out.hear(flier)
+        assert server.out.targets() == [watcher, flier]
+        for msg_id in TELEMETRY_IDS - {tunnel}:
+            server.telemetry.rates.set(flier, msg_id, math.inf)
+        sent = []
+        server.link.send_frame = lambda frame, address: sent.append((address, frame))
+        server.telemetry.send(None, 10.0)
+    parser = mavlink.MAVLink(None)
+    frames = {watcher: [], flier: []}  # (message id, frame) as each peer got them
+    for address, datagram in sent:
+        messages = parser.parse_buffer(datagram) or []
+        frames[address] += [(m.get_msgId(), bytes(m.get_msgbuf())) for m in messages]
+    assert sent[0][0] == flier
+    tunnels = [frame for frame in frames[watcher] if frame[0] == tunnel]
+    assert len(tunnels) == 2 and frames[flier] == tunnels  # the same bytes: packed once
+    assert len(frames[watcher]) > 10

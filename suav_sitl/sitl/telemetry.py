@@ -166,16 +166,22 @@ class Telemetry:
         """The telemetry set of the current record (what goes out at 10 Hz), in its order;
         only the messages whose ids are in ``wanted`` when it is given (the others are not
         built at all)."""
+        return self._messages(wanted, {})
+
+    def _messages(self, wanted: Collection[int] | None, built: dict[int, list]) -> list:
+        """:meth:`messages`, taking those already in ``built`` (by id) and adding to it the
+        ones it builds."""
         record = self.vehicle.record
         t_ms = round(float(record["t"]) * 1000.0)
         out = []
         for msg_id, build in self._builders:
-            if wanted is None or msg_id in wanted:
-                built = build(t_ms, record)
-                if isinstance(built, list):
-                    out.extend(built)
-                else:
-                    out.append(built)
+            if wanted is not None and msg_id not in wanted:
+                continue
+            group = built.get(msg_id)
+            if group is None:
+                made = build(t_ms, record)
+                group = built[msg_id] = made if isinstance(made, list) else [made]
+            out.extend(group)
         return out
 
     def _make_builders(self) -> tuple:
@@ -297,14 +303,23 @@ class Telemetry:
     def send(self, address: Address | None, now: float | None = None) -> None:
         """Send the telemetry set to ``address``, or to every peer when it is None, each
         peer getting the messages its rates make due (:class:`StreamRates`), together in one
-        datagram; a message due for no peer is not even built."""
+        datagram; a message due for no peer is not even built.
+
+        The peers that are due the fewest messages are served first, each message built
+        and packed once, when the first peer due it is served: a lockstep ground link,
+        which waits for its exact records (and the rest at 10 Hz), has them before the whole
+        set is built for a ground station that watches."""
         targets = [address] if address is not None else self.peers.targets()
         if not targets:
             return
         now = time.monotonic() if now is None else now
         self.last_sent = now
         due = {target: self.rates.due(target, TELEMETRY_IDS, now) for target in targets}
-        self.peers.link.send_together(self.messages(set().union(*due.values())), due)
+        built: dict[int, list] = {}
+        packed: dict[int, bytes] = {}
+        for target in sorted(targets, key=lambda target: len(due[target])):
+            messages = self._messages(due[target], built)
+            self.peers.link.send_together(messages, {target: due[target]}, packed)
 
     def send_autopilot_version(self, address: Address) -> None:
         numbers = [int(p) if p.isdigit() else 0 for p in __version__.split(".")[:3]]
