@@ -14,6 +14,10 @@ own record classes, and the tests read the files back with ``mcap``'s readers an
 For logs that must survive SIGKILL, schema, channel and metadata records go to the file at
 once (outside chunks), and each chunk is written with a single ``write``. The DataEnd record
 holds the CRC-32 of the whole data section (magic included), as ``mcap`` writes it.
+
+With ``compress_in_thread``, a closed chunk is compressed in a thread of its own (zstd and
+the CRC-32 run without the GIL, in parallel with the flight loop) and written, still in file
+order, by the first call after its compression is done, or by :meth:`ChunkedWriter.wait`.
 """
 
 from __future__ import annotations
@@ -21,7 +25,9 @@ from __future__ import annotations
 import os
 import struct
 import zlib
-from collections import defaultdict
+from collections import defaultdict, deque
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +81,24 @@ class DirectFile:
             self._fd = -1
 
 
+@dataclass
+class _ClosedChunk:
+    """A chunk closed by :meth:`ChunkedWriter.flush`: its records, time range [ns] and
+    message indexes (channel: log times, offsets), and its compression under way."""
+
+    records: bytes
+    start: int
+    end: int
+    index_times: dict[int, list[int]]
+    index_offsets: dict[int, list[int]]
+    packed: Future | None = None  # (compressed records, CRC-32 of the records)
+
+
+def _pack_chunk(compress, records: bytes) -> tuple[bytes, int]:
+    """A chunk's compressed records and the CRC-32 of the uncompressed ones."""
+    return (compress(records) if compress else records), zlib.crc32(records)
+
+
 class ChunkedWriter:
     """Write MCAP records to ``stream`` (an object with ``write`` and ``tell``).
 
@@ -82,9 +106,16 @@ class ChunkedWriter:
     ----------
     chunk_size : a chunk is closed once its uncompressed records exceed this [bytes].
     compression : ``"zstd"``, ``"lz4"`` or ``""`` (none).
+    compress_in_thread : compress closed chunks in a thread (see the module docstring).
     """
 
-    def __init__(self, stream, chunk_size: int = 256 * 1024, compression: str = "zstd"):
+    def __init__(
+        self,
+        stream,
+        chunk_size: int = 256 * 1024,
+        compression: str = "zstd",
+        compress_in_thread: bool = False,
+    ):
         if compression == "zstd":
             import zstandard
 
@@ -117,10 +148,17 @@ class ChunkedWriter:
         self._metadata_count = 0
         self._finished = False
         self._data_crc = 0  # CRC-32 of everything written before DataEnd
+        self._packer = (
+            ThreadPoolExecutor(1, thread_name_prefix="mcap-chunks")
+            if compress_in_thread and self._compress
+            else None
+        )
+        self._pending: deque[_ClosedChunk] = deque()  # closed, compressing, in file order
 
     # Records written at once, outside chunks ------------------------------------------------
 
     def _write_records(self, *records) -> tuple[int, int]:
+        self.wait()  # the chunks closed before these records come before them in the file
         builder = RecordBuilder()
         for record in records:
             record.write(builder)
@@ -170,6 +208,8 @@ class ChunkedWriter:
     def add_message(
         self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0
     ) -> None:
+        if self._pending:
+            self._write_packed()
         chunk = self._chunk
         self._index_times[channel_id].append(log_time)
         self._index_offsets[channel_id].append(len(chunk))
@@ -202,6 +242,8 @@ class ChunkedWriter:
     def add_step(self, channels: tuple, sequences: dict, log_time: int, payloads) -> None:
         """Add one message on each of ``channels`` at ``log_time`` (the data in ``payloads``);
         ``sequences`` maps each channel to its next sequence number and is advanced."""
+        if self._pending:
+            self._write_packed()
         chunk = self._chunk
         pack = _MESSAGE_HEADER.pack
         opcode = int(Opcode.MESSAGE)
@@ -221,6 +263,8 @@ class ChunkedWriter:
         is the log time. Returns the next sequence number."""
         if not items:
             return sequence
+        if self._pending:
+            self._write_packed()
         chunk = self._chunk
         times = self._index_times[channel_id]
         offsets = self._index_offsets[channel_id]
@@ -250,16 +294,52 @@ class ChunkedWriter:
         return sequence
 
     def flush(self) -> None:
-        """Close the chunk in progress (if it holds messages) and write it, with its indexes."""
+        """Close the chunk in progress (if it holds messages) and write it, with its indexes
+        (with ``compress_in_thread``: once its compression is done; see :meth:`wait`)."""
         if not self._chunk_messages:
             return
-        records = bytes(self._chunk)
-        compressed = self._compress(records) if self._compress else records
+        closed = _ClosedChunk(
+            bytes(self._chunk),
+            self._chunk_start,
+            self._chunk_end,
+            self._index_times,
+            self._index_offsets,
+        )
+        if self._message_count:
+            self._message_start = min(self._message_start, self._chunk_start)
+            self._message_end = max(self._message_end, self._chunk_end)
+        else:
+            self._message_start, self._message_end = self._chunk_start, self._chunk_end
+        self._message_count += self._chunk_messages
+        self._chunk = bytearray()
+        self._chunk_messages = 0
+        self._index_times = defaultdict(list)
+        self._index_offsets = defaultdict(list)
+        if self._packer is None:
+            self._write_chunk(closed, *_pack_chunk(self._compress, closed.records))
+            return
+        closed.packed = self._packer.submit(_pack_chunk, self._compress, closed.records)
+        self._pending.append(closed)
+        self._write_packed()
+
+    def wait(self) -> None:
+        """Write every closed chunk, waiting for the compression of those still under way."""
+        self._write_packed(wait=True)
+
+    def _write_packed(self, wait: bool = False) -> None:
+        """Write the closed chunks whose compression is done, in order (all, with ``wait``)."""
+        pending = self._pending
+        while pending and (wait or pending[0].packed.done()):
+            closed = pending.popleft()
+            self._write_chunk(closed, *closed.packed.result())
+
+    def _write_chunk(self, closed: _ClosedChunk, compressed: bytes, crc: int) -> None:
+        """Write a closed chunk and its message indexes, and index it for the summary."""
         chunk = Chunk(
-            message_start_time=self._chunk_start,
-            message_end_time=self._chunk_end,
-            uncompressed_size=len(records),
-            uncompressed_crc=zlib.crc32(records),
+            message_start_time=closed.start,
+            message_end_time=closed.end,
+            uncompressed_size=len(closed.records),
+            uncompressed_crc=crc,
             compression=self._compression,
             data=compressed,
         )
@@ -271,10 +351,10 @@ class ChunkedWriter:
         parts = [chunk_bytes]
         index_offsets = {}
         length = 0
-        for channel_id, times in self._index_times.items():
+        for channel_id, times in closed.index_times.items():
             entries = np.empty((len(times), 2), dtype="<u8")
             entries[:, 0] = times
-            entries[:, 1] = self._index_offsets[channel_id]
+            entries[:, 1] = closed.index_offsets[channel_id]
             body = entries.tobytes()
             head = _INDEX_HEADER.pack(
                 Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)
@@ -287,27 +367,17 @@ class ChunkedWriter:
         self._emit(b"".join(parts))
         self._chunk_indexes.append(
             ChunkIndex(
-                message_start_time=self._chunk_start,
-                message_end_time=self._chunk_end,
+                message_start_time=closed.start,
+                message_end_time=closed.end,
                 chunk_start_offset=chunk_offset,
                 chunk_length=len(chunk_bytes),
                 message_index_offsets=index_offsets,
                 message_index_length=length,
                 compression=self._compression,
                 compressed_size=len(compressed),
-                uncompressed_size=len(records),
+                uncompressed_size=len(closed.records),
             )
         )
-        if self._message_count:
-            self._message_start = min(self._message_start, self._chunk_start)
-            self._message_end = max(self._message_end, self._chunk_end)
-        else:
-            self._message_start, self._message_end = self._chunk_start, self._chunk_end
-        self._message_count += self._chunk_messages
-        self._chunk = bytearray()
-        self._chunk_messages = 0
-        self._index_times.clear()
-        self._index_offsets.clear()
 
     # The end ---------------------------------------------------------------------------------
 
@@ -317,6 +387,9 @@ class ChunkedWriter:
             return
         self._finished = True
         self.flush()
+        self.wait()
+        if self._packer is not None:
+            self._packer.shutdown()
         # The data section's CRC guards what the chunks' own CRCs do not: the schema,
         # channel and metadata records between them.
         self._write_records(DataEnd(data_section_crc=self._data_crc))

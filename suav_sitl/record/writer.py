@@ -40,17 +40,18 @@ the origin on the Foxglove channels. Logs written before this were stamped at t 
 Speed: ``record_step`` and ``record_mavlink`` only queue their arguments; every 32 steps
 (and at every flush) the queue is encoded in one warm batch: the geodetic fixes of its steps
 in one vectorised call, the per-step messages written straight to protobuf wire format
-(:mod:`suav_sitl.record.wire`) and packed into chunks by :mod:`suav_sitl.record.mcapio`.
-``open_recorder(..., background=True)`` (:mod:`suav_sitl.record.recorder`) moves that work
+(:mod:`suav_sitl.record.wire`) and packed into chunks by :mod:`suav_sitl.record.mcapio`,
+which compresses each closed chunk in a thread (zstd runs without the GIL, beside the flight
+loop). ``open_recorder(..., background=True)`` (:mod:`suav_sitl.record.recorder`) moves that work
 into a child process (:mod:`suav_sitl.record.spool`), which pays off where a core is free.
 
 Nothing lost: the file is written through an unbuffered descriptor, so every chunk the
 writer emits is in the kernel at once and survives SIGKILL. The queue is encoded and the
 chunk in progress closed when it holds ``chunk_size`` bytes or ``flush_interval`` seconds of
-wall clock have passed, whichever is first, so a killed realtime flight loses at most about
-a second. Ctrl-C and SIGTERM raise an exception at the next safe point (never inside a
-half-written message), and the context manager then marks the run aborted and writes the
-index and footer.
+wall clock have passed, whichever is first, and written once compressed (a few ms later), so
+a killed realtime flight loses at most about a second. Ctrl-C and SIGTERM raise an exception
+at the next safe point (never inside a half-written message), and the context manager then
+marks the run aborted and writes the index and footer.
 """
 
 from __future__ import annotations
@@ -232,7 +233,10 @@ class FlightRecorder(RecorderBase):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = DirectFile(self.path)
         self._writer = ChunkedWriter(
-            self._file, chunk_size=int(chunk_size), compression=_COMPRESSIONS[compression]
+            self._file,
+            chunk_size=int(chunk_size),
+            compression=_COMPRESSIONS[compression],
+            compress_in_thread=True,  # the flight loop does not wait for zstd
         )
         from suav_sitl import __version__
 
@@ -278,6 +282,7 @@ class FlightRecorder(RecorderBase):
             if not self._closed:
                 self._drain()
                 self._writer.flush()
+                self._writer.wait()
                 self._last_flush = monotonic()
 
     def _enter_write(self) -> None:
