@@ -368,30 +368,57 @@ def test_realtime_roll_commands_wait_for_their_step(scenario):
     assert banks == pytest.approx([0.5, 0.5, 0.3, 0.3, -0.2, -0.2], abs=1e-9)
 
 
-def test_the_peer_due_fewest_messages_gets_its_set_first_each_message_packed_once(scenario):
-    """A lockstep ground link, due its exact records alone at most steps, gets them before
-    the whole set is built and packed for an ``--out`` ground station that watches (which
-    ``targets()`` lists first); a message both are due is packed (and numbered) once."""
+@pytest.mark.parametrize("flier_due", [("TUNNEL",), ("TUNNEL", "ATTITUDE")])
+def test_a_lockstep_link_gets_its_records_before_the_whole_set_is_built(scenario, flier_due):
+    """A lockstep ground link, due its exact records (and little else) at most steps, gets
+    them as soon as they are packed, before the whole set is built for an ``--out`` ground
+    station that watches (which ``targets()`` lists first). Every message is packed, and
+    numbered, once and in the set's order, so each peer sees its sequence numbers rise."""
     from suav_sitl.sitl.link import free_udp_port
     from suav_sitl.sitl.server import SitlServer
     from suav_sitl.sitl.telemetry import TELEMETRY_IDS
 
     watcher, flier = ("127.0.0.1", 50001), ("127.0.0.1", 50002)
-    tunnel = mavlink.MAVLINK_MSG_ID_TUNNEL
+    due = {getattr(mavlink, f"MAVLINK_MSG_ID_{name}") for name in flier_due}
     with SitlServer(scenario, free_udp_port(), speed=None, outs=(watcher,)) as server:
         server.out.hear(flier)
         assert server.out.targets() == [watcher, flier]
-        for msg_id in TELEMETRY_IDS - {tunnel}:
+        for msg_id in TELEMETRY_IDS - due:
             server.telemetry.rates.set(flier, msg_id, math.inf)
         sent = []
         server.link.send_frame = lambda frame, address: sent.append((address, frame))
         server.telemetry.send(None, 10.0)
     parser = mavlink.MAVLink(None)
-    frames = {watcher: [], flier: []}  # (message id, frame) as each peer got them
+    frames = {watcher: [], flier: []}  # (message id, sequence, frame) as each peer got them
     for address, datagram in sent:
         messages = parser.parse_buffer(datagram) or []
-        frames[address] += [(m.get_msgId(), bytes(m.get_msgbuf())) for m in messages]
+        frames[address] += [(m.get_msgId(), m.get_seq(), bytes(m.get_msgbuf())) for m in messages]
     assert sent[0][0] == flier
-    tunnels = [frame for frame in frames[watcher] if frame[0] == tunnel]
-    assert len(tunnels) == 2 and frames[flier] == tunnels  # the same bytes: packed once
     assert len(frames[watcher]) > 10
+    assert frames[flier] == [frame for frame in frames[watcher] if frame[0] in due]
+    for address, got in frames.items():
+        steps = [(b[1] - a[1]) % 256 for a, b in zip(got, got[1:], strict=False)]
+        assert all(step == 1 for step in steps) if address == watcher else all(steps), steps
+
+
+def test_the_vehicle_alone_ends_with_its_status_and_its_output(tmp_path):
+    """``python -m suav_sitl.sitl`` ends without the interpreter's teardown (``exit_now``):
+    its exit status and everything it printed, to a pipe, are still there."""
+    import subprocess
+    import sys
+
+    from suav_sitl.sitl.link import free_udp_port
+
+    command = [sys.executable, "-m", "suav_sitl.sitl", "--duration", "0.2", "--out", "none"]
+    ran = subprocess.run(
+        [*command, "--port", str(free_udp_port())], capture_output=True, text=True, timeout=120
+    )
+    assert ran.returncode == 0, ran.stderr
+    assert ran.stdout.startswith("sitl: ") and "on udp 127.0.0.1:" in ran.stdout
+    bad = subprocess.run(
+        [*command, "--scenario", str(tmp_path / "missing.toml")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert bad.returncode == 2 and "missing.toml" in bad.stderr.splitlines()[-1]

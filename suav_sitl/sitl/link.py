@@ -15,7 +15,7 @@ import errno
 import select
 import socket
 import time
-from collections.abc import Callable, Collection, Mapping
+from collections.abc import Callable, Container, Mapping
 from dataclasses import dataclass
 
 from suav_sitl.errors import UserError
@@ -163,38 +163,38 @@ class UdpLink:
         self.counters.messages_out += 1
         return frame
 
-    def send_together(
-        self,
-        messages: list,
-        wanted: Mapping[Address, Collection[int]],
-        packed: dict[int, bytes] | None = None,
-    ) -> None:
+    def send_together(self, messages: list, wanted: Mapping[Address, Container[int]]) -> None:
         """Send ``messages``, each packed once, to every address of ``wanted`` the ones whose
         ids it wants, the frames of each address together in as few datagrams of at most
         :data:`DATAGRAM_PAYLOAD` bytes as they fit (a UDP datagram may carry several MAVLink
-        frames; pymavlink, MAVProxy and MAVSDK read them all).
+        frames; pymavlink, MAVProxy and MAVSDK read them all)."""
+        packed = []
+        for message in messages:
+            msg_id = message.get_msgId()
+            to = [address for address, ids in wanted.items() if msg_id in ids]
+            if to:
+                packed.append((message, self.pack_counted(message), to))
+        for address in wanted:
+            self.send_packed([(m, frame) for m, frame, to in packed if address in to], address)
 
-        A message is packed when the first address that wants it is served; ``packed``
-        (frames by ``id(message)``) carries the frames over from an earlier call for other
-        addresses, so that a message sent to several is packed, and numbered, once."""
-        packed = {} if packed is None else packed
-        for address, ids in wanted.items():
-            datagram = b""
-            for message in messages:
-                if message.get_msgId() not in ids:
-                    continue
-                frame = packed.get(id(message))
-                if frame is None:
-                    frame = packed[id(message)] = self.pack(message)
-                    self.counters.messages_out += 1
-                if datagram and len(datagram) + len(frame) > DATAGRAM_PAYLOAD:
-                    self.send_frame(datagram, address)
-                    datagram = b""
-                datagram += frame
-                for observer in self.observers:
-                    observer("tx", message, frame, address)
-            if datagram:
+    def pack_counted(self, message) -> bytes:
+        """:meth:`pack`, counted as a message sent (``counters.messages_out``)."""
+        self.counters.messages_out += 1
+        return self.pack(message)
+
+    def send_packed(self, packed: list[tuple[object, bytes]], address: Address) -> None:
+        """Send packed (message, frame) pairs to ``address``, together in as few datagrams of
+        at most :data:`DATAGRAM_PAYLOAD` bytes as they fit."""
+        datagram = b""
+        for message, frame in packed:
+            if datagram and len(datagram) + len(frame) > DATAGRAM_PAYLOAD:
                 self.send_frame(datagram, address)
+                datagram = b""
+            datagram += frame
+            for observer in self.observers:
+                observer("tx", message, frame, address)
+        if datagram:
+            self.send_frame(datagram, address)
 
     def send_frame(self, frame: bytes, address: Address) -> None:
         """Send raw bytes (already a frame, or anything at all) to ``address``."""

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 import zlib
-from collections.abc import Collection
+from collections.abc import Callable, Collection, Iterator
 
 from suav_sitl import __version__, dynamics
 from suav_sitl.flight_record import (
@@ -166,23 +166,21 @@ class Telemetry:
         """The telemetry set of the current record (what goes out at 10 Hz), in its order;
         only the messages whose ids are in ``wanted`` when it is given (the others are not
         built at all)."""
-        return self._messages(wanted, {})
+        return [
+            message
+            for _, group in self._groups(lambda msg_id: wanted is None or msg_id in wanted)
+            for message in group
+        ]
 
-    def _messages(self, wanted: Collection[int] | None, built: dict[int, list]) -> list:
-        """:meth:`messages`, taking those already in ``built`` (by id) and adding to it the
-        ones it builds."""
+    def _groups(self, wanted: Callable[[int], bool]) -> Iterator[tuple[int, list]]:
+        """(message id, its messages) of the set, in its order, built one id at a time for
+        the ids that ``wanted`` accepts (a NAMED_VALUE_FLOAT group holds several)."""
         record = self.vehicle.record
         t_ms = round(float(record["t"]) * 1000.0)
-        out = []
         for msg_id, build in self._builders:
-            if wanted is not None and msg_id not in wanted:
-                continue
-            group = built.get(msg_id)
-            if group is None:
-                made = build(t_ms, record)
-                group = built[msg_id] = made if isinstance(made, list) else [made]
-            out.extend(group)
-        return out
+            if wanted(msg_id):
+                built = build(t_ms, record)
+                yield msg_id, built if isinstance(built, list) else [built]
 
     def _make_builders(self) -> tuple:
         """(message id, builder) of the telemetry set, in the order it goes out."""
@@ -303,23 +301,33 @@ class Telemetry:
     def send(self, address: Address | None, now: float | None = None) -> None:
         """Send the telemetry set to ``address``, or to every peer when it is None, each
         peer getting the messages its rates make due (:class:`StreamRates`), together in one
-        datagram; a message due for no peer is not even built.
-
-        The peers that are due the fewest messages are served first, each message built
-        and packed once, when the first peer due it is served: a lockstep ground link,
-        which waits for its exact records (and the rest at 10 Hz), has them before the whole
-        set is built for a ground station that watches."""
+        datagram; a message due for no peer is not even built."""
         targets = [address] if address is not None else self.peers.targets()
         if not targets:
             return
         now = time.monotonic() if now is None else now
         self.last_sent = now
         due = {target: self.rates.due(target, TELEMETRY_IDS, now) for target in targets}
-        built: dict[int, list] = {}
-        packed: dict[int, bytes] = {}
-        for target in sorted(targets, key=lambda target: len(due[target])):
-            messages = self._messages(due[target], built)
-            self.peers.link.send_together(messages, {target: due[target]}, packed)
+        self._send_due(due)
+
+    def _send_due(self, due: dict[Address, set[int]]) -> None:
+        """Build and pack the set in its order, each message once, numbered in that order
+        for every peer; a peer's datagram goes out as soon as the last message it is due
+        is packed. The exact records come first in the set, so a lockstep ground link,
+        which is due little else at most steps, has them before the whole set is built
+        for a ground station that watches."""
+        link = self.peers.link
+        rank = {msg_id: k for k, (msg_id, _) in enumerate(self._builders)}
+        last = {target: max(rank[i] for i in ids) for target, ids in due.items() if ids}
+        packed: dict[Address, list] = {target: [] for target in last}
+        wanted = set().union(*due.values())
+        for msg_id, group in self._groups(wanted.__contains__):
+            frames = [(message, link.pack_counted(message)) for message in group]
+            for target, end in last.items():
+                if msg_id in due[target]:
+                    packed[target] += frames
+                if rank[msg_id] == end:
+                    link.send_packed(packed[target], target)
 
     def send_autopilot_version(self, address: Address) -> None:
         numbers = [int(p) if p.isdigit() else 0 for p in __version__.split(".")[:3]]
