@@ -50,16 +50,18 @@ def test_compressing_in_a_thread_writes_the_same_file(compression):
 
 def test_a_chunk_reaches_the_stream_once_compressed():
     """A closed chunk is written by the first call after its compression is done, or by
-    ``wait``; nothing before that is held back."""
-    stream = io.BytesIO()
-    writer = ChunkedWriter(stream, compress_in_thread=True)
-    writer.start()
-    schema = writer.register_schema("s", "jsonschema", b"{}")
-    channel = writer.register_channel("/c", "json", schema)
-    header = stream.tell()
-    writer.add_message(channel, 1, b"x" * 100, 1)
-    writer.flush()
-    writer.wait()
-    assert stream.tell() > header + 100 // 4  # the chunk and its message index
-    writer.finish()
-    assert make_reader(io.BytesIO(stream.getvalue())).get_summary().statistics.message_count == 1
+    ``wait``: then the stream holds what the in-line writer's holds."""
+    streams = []
+    for in_thread in (False, True):
+        stream = io.BytesIO()
+        writer = ChunkedWriter(stream, compress_in_thread=in_thread)
+        writer.start()
+        schema = writer.register_schema("s", "jsonschema", b"{}")
+        channel = writer.register_channel("/c", "json", schema)
+        writer.add_message(channel, 1, b"x" * 100, 1)
+        writer.flush()
+        writer.wait()
+        streams.append(stream.getvalue())
+        writer.finish()
+    in_line, in_thread = streams
+    assert in_thread == in_line and len(in_line) > 150

@@ -856,3 +856,16 @@ def test_steps_that_give_their_fix_are_not_converted(tmp_path, monkeypatch):
     with FlightRecorder(tmp_path / "converted.mcap", SCENARIO) as recorder:
         recorder.record_samples(samples)
     assert len(conversions) >= 1
+
+
+def test_a_chunk_closed_by_time_is_in_the_file_at_once(tmp_path):
+    """The flush every ``flush_interval`` writes its chunk before it returns (its
+    compression runs in a thread, but is waited for): what the run recorded is readable
+    while it goes on, and an interrupted run loses at most one interval."""
+    samples = dynamics.fly_banks(SCENARIO, COMMANDS[:10])
+    path = tmp_path / "open.mcap"
+    with FlightRecorder(path, SCENARIO, flush_interval=0.0) as recorder:
+        for k in range(5):
+            recorder.record_step(record_at(samples, k))
+            assert read_log(path).step_count == k + 1
+    assert read_log(path).step_count == 5

@@ -330,8 +330,8 @@ class ChunkedWriter:
         """Write the closed chunks whose compression is done, in order (all, with ``wait``)."""
         pending = self._pending
         while pending and (wait or pending[0].packed.done()):
-            closed = pending.popleft()
-            self._write_chunk(closed, *closed.packed.result())
+            compressed, crc = pending[0].packed.result()  # kept pending if this is interrupted
+            self._write_chunk(pending.popleft(), compressed, crc)
 
     def _write_chunk(self, closed: _ClosedChunk, compressed: bytes, crc: int) -> None:
         """Write a closed chunk and its message indexes, and index it for the summary."""
@@ -386,10 +386,12 @@ class ChunkedWriter:
         if self._finished:
             return
         self._finished = True
-        self.flush()
-        self.wait()
-        if self._packer is not None:
-            self._packer.shutdown()
+        try:
+            self.flush()
+            self.wait()
+        finally:
+            if self._packer is not None:
+                self._packer.shutdown()
         # The data section's CRC guards what the chunks' own CRCs do not: the schema,
         # channel and metadata records between them.
         self._write_records(DataEnd(data_section_crc=self._data_crc))

@@ -48,18 +48,20 @@ into a child process (:mod:`suav_sitl.record.spool`), which pays off where a cor
 Nothing lost: the file is written through an unbuffered descriptor, so every chunk the
 writer emits is in the kernel at once and survives SIGKILL. The queue is encoded and the
 chunk in progress closed when it holds ``chunk_size`` bytes or ``flush_interval`` seconds of
-wall clock have passed, whichever is first, and written once compressed (a few ms later), so
-a killed realtime flight loses at most about a second. Ctrl-C and SIGTERM raise an exception
-at the next safe point (never inside a half-written message), and the context manager then
-marks the run aborted and writes the index and footer.
+wall clock have passed, whichever is first (a chunk closed by its size is written once its
+compression, in a thread, is done; one closed by time at once), so a killed realtime flight
+loses at most about a second. Ctrl-C and SIGTERM raise an exception at the next safe point
+(never inside a half-written message or chunk), and the context manager then marks the run
+aborted and writes the index and footer.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from threading import get_ident
 from time import monotonic
@@ -230,6 +232,8 @@ class FlightRecorder(RecorderBase):
         self._step_channels: tuple[int, ...] | None = None
         #: Shadow scenes drawn ahead of the flight, by sun (elevation, azimuth) [rad].
         self._shadow_scenes: dict[tuple[float, float], SceneUpdate] = {}
+        if plan is not None:  # before the log is begun and a signal can interrupt it
+            self._draw_shadows_ahead(plan.samples)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = DirectFile(self.path)
         self._writer = ChunkedWriter(
@@ -244,13 +248,17 @@ class FlightRecorder(RecorderBase):
         self._last_flush = monotonic()
         if handle_signals:
             self._install_signal_handlers()
-        self.add_metadata("recording", recording_metadata(scenario, source, seed, metadata))
-        self.add_metadata("scenario", scenario_metadata(scenario))
-        self.add_metadata("versions", package_versions())
-        self.record_buildings()
-        if plan is not None:
-            self.record_plan(plan)
-        self.flush()
+        try:
+            self.add_metadata("recording", recording_metadata(scenario, source, seed, metadata))
+            self.add_metadata("scenario", scenario_metadata(scenario))
+            self.add_metadata("versions", package_versions())
+            self.record_buildings()
+            if plan is not None:
+                self.record_plan(plan)
+            self.flush()
+        except BaseException:
+            self.close()  # a log begun is finished (marked aborted), and the handlers restored
+            raise
 
     # ----------------------------------------------------------------------------------------
     # Closing, flushing and the safe points
@@ -258,8 +266,8 @@ class FlightRecorder(RecorderBase):
     def close(self) -> None:
         """Write the ``status`` record (``aborted`` on an exception's way out, or after
         :meth:`mark_aborted`; else ``completed``), the summary, index and footer, and close
-        the file. Safe to call twice."""
-        with self._lock:
+        the file. Safe to call twice. A signal that comes meanwhile is raised after it."""
+        with self._signals_held(), self._lock:
             if self._closed:
                 return
             try:
@@ -277,13 +285,27 @@ class FlightRecorder(RecorderBase):
                     self._restore_signal_handlers()
 
     def flush(self) -> None:
-        """Close the chunk in progress and hand it to the kernel."""
-        with self._lock:
+        """Close the chunk in progress and hand it to the kernel (a signal that comes
+        meanwhile is raised after it)."""
+        with self._signals_held(), self._lock:
             if not self._closed:
                 self._drain()
                 self._writer.flush()
                 self._writer.wait()
                 self._last_flush = monotonic()
+
+    @contextlib.contextmanager
+    def _signals_held(self) -> Iterator[None]:
+        """Hold a signal that comes to the main thread during the block; raise it after."""
+        main = get_ident() == self._main_ident
+        if main:
+            self._busy += 1
+        try:
+            yield
+        finally:
+            if main:
+                self._busy -= 1
+                self._raise_pending()
 
     def _enter_write(self) -> None:
         main = get_ident() == self._main_ident
@@ -301,6 +323,7 @@ class FlightRecorder(RecorderBase):
             if monotonic() - self._last_flush >= self.flush_interval:
                 self._drain()
                 self._writer.flush()
+                self._writer.wait()  # on disk now: an interrupted run loses one interval
                 self._last_flush = monotonic()
         finally:
             self._lock.release()
@@ -422,8 +445,9 @@ class FlightRecorder(RecorderBase):
         elevation, azimuth = samples["sun_elevation"], samples["sun_azimuth"]
         for k in scene.shadow_redraws(elevation, azimuth, self._encoder.shadow_update):
             sun = SunPosition(np.float64(elevation[k]), np.float64(azimuth[k]))
-            update = scene_messages.shadows_update(self.scenario, sun, 0)
-            self._shadow_scenes[float(sun.elevation), float(sun.azimuth)] = update
+            key = (float(sun.elevation), float(sun.azimuth))
+            if key not in self._shadow_scenes:
+                self._shadow_scenes[key] = scene_messages.shadows_update(self.scenario, sun, 0)
 
     def _shadows_update(self, sun: SunPosition, t_ns: int) -> SceneUpdate:
         """``/scene/shadows`` for ``sun`` at log time ``t_ns``: drawn ahead, else now."""
