@@ -79,14 +79,20 @@ _DURATIONS: dict[tuple[str, ...], float] = {}
 
 def run_duration(way: tuple[str, ...], folder: Path, python: str = sys.executable) -> float:
     """Seconds [s] an uninterrupted ``plan-and-fly --log`` of ``way`` takes here (measured
-    once per process, in ``folder``): the signal of a round falls at a random fraction of
-    it, so that most rounds are interrupted on a fast machine and a slow one alike."""
+    once per process, in ``folder``, after a first run that warms the caches): the signal
+    of a round falls at a random fraction of it, so that most rounds are interrupted on a
+    fast machine and a slow one alike."""
     if way not in _DURATIONS:
         folder.mkdir(parents=True, exist_ok=True)
+        (folder / "tmp").mkdir(exist_ok=True)
         command = [python, "-m", "suav_sitl", "plan-and-fly", "--log", "timed.mcap", *way]
-        start = time.monotonic()
-        subprocess.run(command, cwd=folder, check=True, capture_output=True, timeout=300)
-        _DURATIONS[way] = time.monotonic() - start
+        env = {**os.environ, "TMPDIR": str(folder / "tmp")}
+        for _ in range(2):
+            start = time.monotonic()
+            subprocess.run(
+                command, cwd=folder, env=env, check=True, capture_output=True, timeout=300
+            )
+            _DURATIONS[way] = time.monotonic() - start
     return _DURATIONS[way]
 
 

@@ -41,8 +41,9 @@ def exit_now(code: int) -> None:
     ``plan-and-fly`` would wait for after every flight. By then :func:`main` has closed all
     that the vehicle holds (its sockets; it writes no files)."""
     for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError, ValueError):  # closed or broken: nothing to save
-            stream.flush()
+        if stream is not None:
+            with contextlib.suppress(OSError, ValueError):  # closed or broken: nothing to save
+                stream.flush()
     os._exit(code)
 
 
