@@ -118,6 +118,29 @@ def test_a_failing_observer_is_dropped_and_the_flight_goes_on(scenario):
         assert again.states[0].t == 0.0
 
 
+def test_a_flight_prepared_before_flies_as_one_prepared_on_the_way(scenario):
+    """``ground_flight.prepare`` (plan-and-fly makes it while its child boots): the same
+    mission uploaded and the same flight, bit for bit; one preparation serves one flight."""
+    short = plan_from_banks(scenario, weaving_banks(scenario, 4.0, seed=2))
+    results, missions = [], []
+    for prepared in (None, ground_flight.prepare(short, "track")):
+        with running_sitl(scenario, speed=None) as sitl, GroundLink(sitl.port) as ground:
+            ground.connect(timeout=5.0)
+            results.append(ground.fly(short, speed=None, prepared=prepared))
+            missions.append(ground.download_mission())
+            if prepared is not None:
+                with pytest.raises(ValueError, match="one flight"):
+                    ground.fly(short, speed=None, prepared=prepared)
+    assert missions[0] == missions[1] and len(missions[0]) > 2
+    first, second = (r.samples() for r in results)
+    assert first.keys() == second.keys()
+    for name in first:
+        np.testing.assert_array_equal(first[name], second[name], err_msg=name)
+    with pytest.raises(ValueError, match="one flight"):
+        other = plan_from_banks(scenario, weaving_banks(scenario, 4.0, seed=3))
+        ground_flight.fly(None, other, prepared=ground_flight.prepare(short, "track"))
+
+
 def test_realtime_telemetry_arrives_at_ten_hertz(scenario):
     """At 1x, count ATTITUDE over a 2 s window of wall-clock time: >= 95 % of 10 Hz."""
     short = plan_from_banks(scenario, weaving_banks(scenario, 3.5, seed=2))

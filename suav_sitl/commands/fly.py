@@ -322,10 +322,11 @@ def _connect(ground, child: subprocess.Popen, stop: StopSignals | None = None) -
 
 
 def run(args: argparse.Namespace) -> int:
+    # Only what starting the child needs, before it starts: the rest (the ground link and
+    # the compiled physics, most of a second) is imported while the child boots.
     from suav_sitl.plan import Plan
-    from suav_sitl.sitl.clock import speed_label
-    from suav_sitl.sitl.ground import GroundLink
     from suav_sitl.sitl.link import HOST, UdpLink, free_udp_port
+    from suav_sitl.sitl.speed import speed_label
 
     speed = speed_from_args(args)
     outs = tuple(outs_from_args(args))
@@ -361,16 +362,21 @@ def run(args: argparse.Namespace) -> int:
                 f"sitl: pid {child.pid} on udp {HOST}:{port}, speed {speed_label(speed)}",
                 flush=True,
             )
+            from suav_sitl.sitl import ground_flight
+            from suav_sitl.sitl.ground import GroundLink
+
             if plan is None:
                 plan = stop.wait_for(lambda: _plan(args, scenario))
             if not plan.feasible:
                 print(f"warning: the plan is not feasible ({plan.infeasible_reason}); flying it")
+            # The mission and the guidance, made while the child boots (on the other core).
+            prepared = stop.wait_for(lambda: ground_flight.prepare(plan, args.guidance))
             recorder, observer = _recorder(args, plan, air)
             tlog = _tlog(args)
             observers = [o for o in (stop, observer, tlog) if o is not None]
             ground = GroundLink(port, observers=observers, signing_key=signing_key_from_args(args))
             _connect(ground, child, stop)
-            result = ground.fly(plan, speed, guidance=args.guidance)
+            result = ground.fly(plan, speed, guidance=args.guidance, prepared=prepared)
     finally:
         # Unwound last in, first out, each step even if one before it raised: the link, the
         # child, then the log (marked aborted on an exception's way out) and the tlog.

@@ -66,7 +66,7 @@ def outs_from_args(args: argparse.Namespace) -> list[str]:
 
 def _speed(text: str) -> str:
     """An argparse ``type`` for ``--speed``: the text, once :func:`parse_speed` accepts it."""
-    from suav_sitl.sitl.clock import parse_speed
+    from suav_sitl.sitl.speed import parse_speed
 
     try:
         parse_speed(text)
@@ -89,7 +89,7 @@ def add_speed_argument(parser: argparse.ArgumentParser, default: str) -> None:
 
 
 def speed_from_args(args: argparse.Namespace) -> float | None:
-    from suav_sitl.sitl.clock import parse_speed
+    from suav_sitl.sitl.speed import parse_speed
 
     try:
         return parse_speed(args.speed)
@@ -162,8 +162,8 @@ def signing_key_from_args(args: argparse.Namespace) -> bytes | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from suav_sitl.sitl.clock import speed_label
     from suav_sitl.sitl.server import SitlServer
+    from suav_sitl.sitl.speed import speed_label
 
     if not 0 < args.port < 65536:
         raise UserError(f"--port must be 1..65535, got {args.port}")

@@ -27,6 +27,7 @@ from collections.abc import Callable
 from suav_sitl.scenario import Scenario
 from suav_sitl.sitl.mav import MODE_GUIDED, mavlink
 from suav_sitl.sitl.peers import Peers
+from suav_sitl.sitl.speed import parse_speed, speed_label
 from suav_sitl.sitl.vehicle import StepEvents, Vehicle
 
 FAILSAFE_MIN_WALL = 0.25  # [s] wall-clock floor of the roll-command timeout when sped up
@@ -36,27 +37,7 @@ SCHEDULE_HORIZON_MS = 2000  # roll commands stamped up to this far ahead wait fo
 FIRST_TICK_GRACE = 10.0
 MAX_CATCH_UP = 200  # steps flown at most per loop turn before the clock is re-anchored
 
-
-def parse_speed(text: str | float | None) -> float | None:
-    """``"lockstep"`` -> None, ``"realtime"`` -> 1.0, ``"N"`` -> N (> 0). Raises ValueError."""
-    if text is None:
-        return None
-    if isinstance(text, int | float):
-        value = float(text)
-    else:
-        word = str(text).strip().lower()
-        if word == "lockstep":
-            return None
-        if word == "realtime":
-            return 1.0
-        value = float(word.rstrip("x"))
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"speed must be lockstep, realtime or a number > 0, got {text!r}")
-    return value
-
-
-def speed_label(speed: float | None) -> str:
-    return "lockstep" if speed is None else "realtime" if speed == 1.0 else f"{speed:g}x"
+__all__ = ["Clock", "next_tick", "parse_speed", "speed_label"]
 
 
 def next_tick(due: float, period: float, now: float) -> float:

@@ -325,7 +325,12 @@ class GroundLink:
         upload: bool = True,
         guidance: str = "track",
         gains=None,
+        prepared: ground_flight.FlightPreparation | None = None,
     ) -> FlightResult:
         """Fly ``plan`` (lockstep when ``speed`` is None, else N times real time) with the
-        ``guidance`` mode (see :mod:`suav_sitl.guidance`) and its L1 ``gains``."""
-        return ground_flight.fly(self, plan, speed, upload, guidance=guidance, gains=gains)
+        ``guidance`` mode (see :mod:`suav_sitl.guidance`) and its L1 ``gains``;
+        ``prepared``: the flight's ``ground_flight.prepare``, made before (e.g. while the
+        vehicle boots), else made here."""
+        return ground_flight.fly(
+            self, plan, speed, upload, guidance=guidance, gains=gains, prepared=prepared
+        )

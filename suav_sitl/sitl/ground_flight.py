@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -37,7 +37,7 @@ from suav_sitl.sitl.ground_commands import set_intervals
 from suav_sitl.sitl.ground_telemetry import TelemetryState
 from suav_sitl.sitl.link import LinkError
 from suav_sitl.sitl.mav import mavlink, quaternion_roll, roll_quaternion
-from suav_sitl.sitl.mission import mission_from_plan
+from suav_sitl.sitl.mission import Mission, mission_from_plan
 from suav_sitl.sitl.telemetry import TELEMETRY_IDS, TELEMETRY_PERIOD
 
 if TYPE_CHECKING:
@@ -138,6 +138,26 @@ def wire_path(plan, scenario: Scenario) -> dict[str, np.ndarray]:
     return dynamics.fly_banks(scenario.with_changes(wind=steady), np.asarray(banks))
 
 
+@dataclass
+class FlightPreparation:
+    """What a flight of ``plan`` needs before it reaches the vehicle: the mission to upload
+    (None: no upload) and the pilot, its guidance built (and the compiled code it calls
+    loaded, about a second in a fresh process). Made by :func:`prepare`, for one flight."""
+
+    plan: object
+    guidance: str
+    mission: Mission | None
+    pilot: _Pilot
+
+
+def prepare(
+    plan, guidance: str = "track", gains: L1Gains | None = None, upload: bool = True
+) -> FlightPreparation:
+    """Prepare a flight of ``plan`` (see :func:`fly`), e.g. while the vehicle boots."""
+    mission = mission_from_plan(plan) if upload else None
+    return FlightPreparation(plan, guidance, mission, _Pilot(plan, guidance, gains))
+
+
 def fly(
     link: GroundLink,
     plan,
@@ -145,13 +165,19 @@ def fly(
     upload: bool = True,
     guidance: str = "track",
     gains: L1Gains | None = None,
+    prepared: FlightPreparation | None = None,
 ) -> FlightResult:
     """Fly ``plan`` with ``guidance`` (lockstep when ``speed`` is None, else N times real
-    time); ``gains`` are the ``track`` mode's L1 gains (default: the vehicle's defaults)."""
-    if upload:
-        mission = mission_from_plan(plan)
-        link.upload_mission(mission.wire_items())
-    pilot = _Pilot(plan, guidance, gains)
+    time); ``gains`` are the ``track`` mode's L1 gains (default: the vehicle's defaults).
+    ``prepared``: the flight's :func:`prepare` (its mission, guidance and gains stand in for
+    ``upload``, ``guidance`` and ``gains``), made before and used once."""
+    if prepared is None:
+        prepared = prepare(plan, guidance, gains, upload)
+    elif prepared.plan is not plan or prepared.guidance != guidance or prepared.pilot.sent:
+        raise ValueError("a flight preparation serves one flight of its own plan and guidance")
+    if prepared.mission is not None:
+        link.upload_mission(prepared.mission.wire_items())
+    pilot = prepared.pilot
     dt = float(plan.scenario.flight.dt)
     link.dt = dt
     collector = link.collector
