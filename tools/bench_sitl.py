@@ -87,8 +87,9 @@ def lockstep_child(
 ) -> tuple[float, float, float, float]:
     """(steps per wall second, deviation [m], CPU [ms] per step of both processes, frames
     per step the ground link received) of a lockstep flight on a fresh SITL child started
-    with the extra arguments ``outs`` (``("--out", "none")`` as ``plan-and-fly`` starts it;
-    none: the default out, a ground station's port, gets the telemetry too)."""
+    with the extra arguments ``outs`` (``("--out", "none")``: no other ground station;
+    none: the default out, a ground station's port, gets the telemetry too, as in
+    ``plan-and-fly``, which starts its child with that out, watch-only)."""
     scenario_file = folder / "scenario.toml"
     scenario_file.write_text(plan.scenario_text)
     port = free_udp_port()
@@ -113,8 +114,8 @@ def lockstep_child(
 
 #: The SITL child's extra arguments in the lockstep rows, and how the rows name them.
 LOCKSTEP_VARIANTS = (
-    (("--out", "none"), "`--out none`, as `plan-and-fly` starts it"),
-    ((), "also streaming to the default `--out udp:127.0.0.1:14550`"),
+    (("--out", "none"), "`--out none` (no ground station but the one that flies)"),
+    ((), "also streaming to the default `--out udp:127.0.0.1:14550`, as `plan-and-fly` does"),
 )
 
 
