@@ -207,20 +207,23 @@ class StepEncoder:
         """(latitude, longitude, altitude) of queued steps: the given ones, else the local
         position converted about the site (the ground there at height 0), in one call for
         the steps that lack a latitude or longitude; an altitude alone missing is z."""
-        lacking = [k for k, step in enumerate(steps) if step[4] is None or step[5] is None]
-        converted = {}
+        lacking = [step for step in steps if step[4] is None or step[5] is None]
+        converted = iter(())
         if lacking:
-            xyz = np.array([[steps[k][1][c] for c in "xyz"] for k in lacking], dtype=float)
-            geodetic = (v.tolist() for v in self._frame.to_geodetic(*xyz.T))
-            converted = dict(zip(lacking, zip(*geodetic, strict=True), strict=True))
+            xyz = np.array([[s[1]["x"], s[1]["y"], s[1]["z"]] for s in lacking], dtype=float)
+            lat, lon, height = (v.tolist() for v in self._frame.to_geodetic(*xyz.T))
+            converted = zip(lat, lon, height, strict=True)
         fixes = []
-        for k, step in enumerate(steps):
+        for step in steps:
             latitude, longitude, altitude = step[4:7]
-            if k in converted:
-                lat, lon, height = converted[k]
-                latitude = lat if latitude is None else latitude
-                longitude = lon if longitude is None else longitude
-                altitude = height if altitude is None else altitude
+            if latitude is None or longitude is None:
+                fix = next(converted)
+                if latitude is None and longitude is None and altitude is None:
+                    fixes.append(fix)  # the common case of a record without a fix
+                    continue
+                latitude = fix[0] if latitude is None else latitude
+                longitude = fix[1] if longitude is None else longitude
+                altitude = fix[2] if altitude is None else altitude
             elif altitude is None:
                 altitude = float(step[1]["z"])
             fixes.append((latitude, longitude, altitude))
