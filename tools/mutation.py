@@ -21,9 +21,19 @@ What it does, for the module given:
    made anew when the module's source has changed, or with ``--fresh``); ``--recheck``
    first runs the session's survivors again, against the tests as they are now (after
    tests were written for them);
-4. writes ``tools/results/mutation/<module>.json`` (every mutant run and its outcome) and
-   ``<module>.md`` (the score and the diff of each survivor). A timeout counts as killed,
-   as in cosmic-ray, and is listed apart.
+4. writes ``tools/results/mutation/<module>.json`` (every mutant run and its outcome, and
+   the sha256 of the module's source) and ``<module>.md`` (the score and the diff of each
+   survivor). A timeout counts as killed, as in cosmic-ray, and is listed apart.
+
+Going on from the committed results. A session lives in ``$TMPDIR`` and is lost with the
+machine, but the results JSON keeps every mutant run. A new session (not with ``--fresh``)
+of a module whose source is the one of its JSON takes the JSON's outcomes as its results, so
+that those mutants are not run again: the same source makes the same mutants, matched by
+operator and occurrence (and checked by line). The source is the one of the JSON if its
+``source_sha256`` is the module's; a JSON written before it recorded one is of the module
+as it was at the commit that last wrote the JSON. ``--recheck`` then runs the survivors
+again, as in a kept session, and the run time goes on from the JSON's. A changed source
+starts anew.
 
 Annotations. Every module starts with ``from __future__ import annotations``, so no
 annotation is ever evaluated: a mutant that lies wholly inside one (``str | Path`` into
@@ -75,6 +85,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from cosmic_ray.work_item import WorkResult
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "tools" / "results" / "mutation"
@@ -277,6 +291,16 @@ def _baseline(work: Path, module: str) -> float:
     return time.monotonic() - start
 
 
+def outcome_of(result: dict) -> str:
+    """A mutant's outcome in the results, from its cosmic-ray result (as ``cosmic-ray dump``
+    gives it): killed, survived, incompetent, timeout, or the worker's outcome if abnormal."""
+    if result["worker_outcome"] != "normal":
+        return result["worker_outcome"]
+    if result["test_outcome"] == "killed" and result["output"] == "timeout":
+        return "timeout"
+    return result["test_outcome"]
+
+
 def _mutants(work: Path, module: str) -> tuple[list[dict], int]:
     """The mutants run so far (and those found equivalent), and how many are still pending."""
     spans = annotation_spans((work / module).read_text())
@@ -293,12 +317,8 @@ def _mutants(work: Path, module: str) -> tuple[list[dict], int]:
             continue
         if equivalent:  # also one run before this check existed
             outcome, result = EQUIVALENT_ANNOTATION, {}
-        elif result["worker_outcome"] != "normal":
-            outcome = result["worker_outcome"]
-        elif result["test_outcome"] == "killed" and result["output"] == "timeout":
-            outcome = "timeout"
         else:
-            outcome = result["test_outcome"]
+            outcome = outcome_of(result)
         rows.append(
             {
                 "operator": mutation["operator_name"].removeprefix("core/"),
@@ -312,7 +332,9 @@ def _mutants(work: Path, module: str) -> tuple[list[dict], int]:
     return rows, pending
 
 
-def _summary(module: str, rows: list[dict], pending: int, seconds: float, load: str) -> dict:
+def _summary(
+    module: str, rows: list[dict], pending: int, seconds: float, load: str, digest: str
+) -> dict:
     kinds = ("killed", "survived", "timeout")
     count = {k: sum(r["outcome"] == k for r in rows) for k in kinds}
     equivalent = sum(r["outcome"] == EQUIVALENT_ANNOTATION for r in rows)
@@ -328,12 +350,18 @@ def _summary(module: str, rows: list[dict], pending: int, seconds: float, load: 
         "score": round(100.0 * dead / scored, 1) if scored else None,
         "seconds": round(seconds),  # over all the runs of this session
         "load_at_start": load,
+        "source_sha256": digest,  # of the module as its mutants were made
     }
+
+
+def results_stem(module: str) -> str:
+    """The name of a module's results files: ``suav_sitl/sitl/mission.py`` is ``sitl.mission``."""
+    return module.removeprefix("suav_sitl/").removesuffix(".py").replace("/", ".")
 
 
 def _write_results(summary: dict, rows: list[dict]) -> Path:
     RESULTS.mkdir(parents=True, exist_ok=True)
-    stem = summary["module"].removeprefix("suav_sitl/").removesuffix(".py").replace("/", ".")
+    stem = results_stem(summary["module"])
     (RESULTS / f"{stem}.json").write_text(json.dumps({**summary, "mutants_run": rows}, indent=1))
     lines = [f"# {summary['module']}", "", "```", json.dumps(summary, indent=1), "```", ""]
     for row in rows:
@@ -347,6 +375,90 @@ def _write_results(summary: dict, rows: list[dict]) -> Path:
     path = RESULTS / f"{stem}.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def source_sha256(source: bytes) -> str:
+    """The hex sha256 of a module's source, as the results JSON records it."""
+    return hashlib.sha256(source).hexdigest()
+
+
+def recorded_sha256(results: dict, json_path: Path, module: str, root: Path = ROOT) -> str | None:
+    """The sha256 of ``module``'s source when its results (``json_path``, read as ``results``)
+    were written: the one they record, or for results written before they recorded it, that of
+    the module at the commit that last wrote ``json_path``; None if neither is known."""
+    if "source_sha256" in results:
+        return results["source_sha256"]
+    git = ["git", "-C", str(root)]
+    where = json_path.resolve().relative_to(root.resolve()).as_posix()
+    log = subprocess.run(
+        [*git, "log", "-1", "--format=%H", "--", where], capture_output=True, text=True
+    )
+    commit = log.stdout.strip()
+    if log.returncode != 0 or not commit:
+        return None
+    show = subprocess.run([*git, "show", f"{commit}:{module}"], capture_output=True)
+    return source_sha256(show.stdout) if show.returncode == 0 else None
+
+
+#: A mutant in a session: its job id, operator (without ``core/``), occurrence and first line.
+Mutant = tuple[str, str, int, int]
+
+
+def match_recorded(rows: list[dict], mutants: list[Mutant]) -> dict[str, dict]:
+    """The recorded result (a row of ``mutants_run``) of each of a new session's ``mutants``
+    that was run before, by job id. A mutant is its operator and occurrence; the annotation
+    equivalents are left out (the run marks them again). Nothing matches if a recorded
+    mutant lies on another line than the session's: then the source is not the one recorded."""
+    by_key = {(op.removeprefix("core/"), occ): (job, line) for job, op, occ, line in mutants}
+    found = {}
+    for row in rows:
+        if row["outcome"] == EQUIVALENT_ANNOTATION:
+            continue
+        match = by_key.get((row["operator"], row["occurrence"]))
+        if match is None:
+            continue  # an operator left out since
+        job, line = match
+        if line != row["line"]:
+            return {}
+        found[job] = row
+    return found
+
+
+def _work_result(row: dict) -> WorkResult:
+    """The cosmic-ray result of a recorded row (the inverse of ``outcome_of``)."""
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome, WorkResult
+
+    outcome, diff = row["outcome"], row["diff"]
+    if outcome == "timeout":
+        return WorkResult(WorkerOutcome.NORMAL, "timeout", TestOutcome.KILLED, diff)
+    if outcome in {o.value for o in TestOutcome}:
+        return WorkResult(WorkerOutcome.NORMAL, None, TestOutcome(outcome), diff)
+    return WorkResult(WorkerOutcome(outcome), None, None, diff)
+
+
+def _resume_recorded(work: Path, module: str) -> int:
+    """Record into the new session in ``work`` the outcomes of the module's results JSON, if
+    its source is the one they were run on, and carry over their run time; how many."""
+    from cosmic_ray.work_db import WorkDB, use_db
+
+    json_path = RESULTS / f"{results_stem(module)}.json"
+    if not json_path.exists():
+        return 0
+    results = json.loads(json_path.read_text())
+    if recorded_sha256(results, json_path, module) != source_sha256((work / module).read_bytes()):
+        return 0
+    with use_db(str(work / "session.sqlite"), WorkDB.Mode.open) as db:
+        mutants = [
+            (item.job_id, m.operator_name, m.occurrence, m.start_pos[0])
+            for item in db.pending_work_items
+            for m in item.mutations[:1]
+        ]
+        found = match_recorded(results["mutants_run"], mutants)
+        for job, row in found.items():
+            db.set_result(job, _work_result(row))
+    if found:
+        (work / "seconds").write_text(str(results.get("seconds", 0)))
+    return len(found)
 
 
 def _execute(work: Path, config: Path, module: str, deadline: float | None, recheck: bool) -> None:
@@ -387,7 +499,7 @@ def _execute(work: Path, config: Path, module: str, deadline: float | None, rech
 def _open_session(work: Path, module: str, fresh: bool) -> bool:
     """Copy the project into ``work``; True when a new session must be made there (none yet,
     or ``module`` changed since it was made)."""
-    digest = hashlib.sha256((ROOT / module).read_bytes()).hexdigest()
+    digest = source_sha256((ROOT / module).read_bytes())
     stamp = work / "module.sha256"
     new = fresh or not stamp.exists() or stamp.read_text() != digest
     if new:
@@ -417,11 +529,14 @@ def mutate(
         _cosmic(work, "cosmic-ray", "init", config.name, "session.sqlite")
         _cosmic(work, "cr-filter-operators", "session.sqlite", config.name)
         (work / "seconds").write_text("0")
-    _execute(work, config, module, deadline, recheck and not new)
+        if not fresh:
+            print(f"{module}: {_resume_recorded(work, module)} results carried over", flush=True)
+    _execute(work, config, module, deadline, recheck)
     seconds = float((work / "seconds").read_text()) + time.monotonic() - start
     (work / "seconds").write_text(str(seconds))
     rows, pending = _mutants(work, module)
-    summary = _summary(module, rows, pending, seconds, load)
+    digest = source_sha256((work / module).read_bytes())
+    summary = _summary(module, rows, pending, seconds, load, digest)
     print(json.dumps(summary), "->", _write_results(summary, rows))
     return summary
 

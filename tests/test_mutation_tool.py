@@ -1,0 +1,148 @@
+"""tools/mutation.py going on from its committed results: a new session takes the recorded
+outcomes of the mutants of the same source, and none of a changed one."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+
+import mutation  # noqa: E402
+
+TINY = "def f(a, b):\n    return a + b < 3\n"
+
+
+def _row(operator: str, occurrence: int, line: int, outcome: str) -> dict:
+    diff = f"--- a\n+++ b\n@@ {operator} {occurrence}\n"
+    return {
+        "operator": operator,
+        "occurrence": occurrence,
+        "line": line,
+        "definition": "f",
+        "outcome": outcome,
+        "diff": diff,
+    }
+
+
+def test_recorded_rows_match_the_sessions_mutants_by_operator_and_occurrence() -> None:
+    mutants = [
+        ("j1", "core/ReplaceBinaryOperator_Add_Sub", 0, 2),
+        ("j2", "core/ReplaceComparisonOperator_Lt_LtE", 0, 2),
+        ("j3", "core/ReplaceComparisonOperator_Lt_LtE", 1, 5),
+        ("j4", "core/NumberReplacer", 0, 2),
+    ]
+    rows = [
+        _row("ReplaceBinaryOperator_Add_Sub", 0, 2, "killed"),
+        _row("ReplaceComparisonOperator_Lt_LtE", 1, 5, "survived"),
+        _row("ReplaceComparisonOperator_Lt_GtE", 0, 2, "killed"),  # not in the session
+        _row("NumberReplacer", 0, 2, mutation.EQUIVALENT_ANNOTATION),
+    ]
+    found = mutation.match_recorded(rows, mutants)
+    assert found == {"j1": rows[0], "j3": rows[1]}  # j2 never ran, j4 is marked by the run
+
+
+def test_a_recorded_mutant_on_another_line_matches_nothing() -> None:
+    mutants = [("j1", "core/ReplaceBinaryOperator_Add_Sub", 0, 2), ("j2", "core/X", 0, 7)]
+    rows = [_row("ReplaceBinaryOperator_Add_Sub", 0, 2, "killed"), _row("X", 0, 8, "killed")]
+    assert mutation.match_recorded(rows, mutants) == {}
+    assert mutation.match_recorded(rows[:1], mutants) == {"j1": rows[0]}
+
+
+def _git(repo: Path, *args: str) -> str:
+    run = subprocess.run(
+        ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t", *args],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return run.stdout
+
+
+def test_results_without_a_digest_are_of_the_source_at_the_commit_that_wrote_them(
+    tmp_path: Path,
+) -> None:
+    module, json_path = "pkg/m.py", tmp_path / "results" / "m.json"
+    (tmp_path / "pkg").mkdir()
+    json_path.parent.mkdir()
+    _git(tmp_path, "init", "-q")
+    assert mutation.recorded_sha256({}, json_path, module, tmp_path) is None  # not committed
+
+    (tmp_path / module).write_text("x = 1\n")
+    json_path.write_text("{}")
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "commit", "-q", "-m", "run")
+    (tmp_path / module).write_text("x = 2\n")
+    _git(tmp_path, "commit", "-q", "-am", "edit")
+    first = mutation.source_sha256(b"x = 1\n")
+    assert mutation.recorded_sha256({}, json_path, module, tmp_path) == first
+
+    json_path.write_text('{"killed": 1}')
+    _git(tmp_path, "commit", "-q", "-am", "run again")
+    second = mutation.source_sha256(b"x = 2\n")
+    assert mutation.recorded_sha256({}, json_path, module, tmp_path) == second
+    recorded = {"source_sha256": "ab" * 32}
+    assert mutation.recorded_sha256(recorded, json_path, module, tmp_path) == "ab" * 32
+    assert mutation.recorded_sha256({}, json_path, "pkg/gone.py", tmp_path) is None
+
+
+@pytest.mark.parametrize("outcome", ["killed", "survived", "incompetent", "timeout", "exception"])
+def test_a_recorded_outcome_reads_back_the_same(outcome: str) -> None:
+    pytest.importorskip("cosmic_ray")
+    result = mutation._work_result(_row("X", 0, 1, outcome))
+    dumped = {
+        "worker_outcome": result.worker_outcome.value,
+        "test_outcome": result.test_outcome and result.test_outcome.value,
+        "output": result.output,
+    }
+    assert mutation.outcome_of(dumped) == outcome
+    assert result.diff == _row("X", 0, 1, outcome)["diff"]
+
+
+def _new_session(work: Path, module: str) -> None:
+    config = mutation._write_config(work, module, mutation.TIMEOUT_FLOOR)
+    mutation._cosmic(work, "cosmic-ray", "init", config.name, "session.sqlite")
+    mutation._cosmic(work, "cr-filter-operators", "session.sqlite", config.name)
+    (work / "seconds").write_text("0")
+
+
+def test_a_new_session_of_the_same_source_takes_the_recorded_outcomes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("cosmic_ray")
+    module, work = "pkg/tiny.py", tmp_path / "work"
+    (work / "pkg").mkdir(parents=True)
+    (work / module).write_text(TINY)
+    monkeypatch.setattr(mutation, "RESULTS", tmp_path / "results")
+    _new_session(work, module)
+    made, pending = mutation._mutants(work, module)
+    assert made == [] and pending > 3
+
+    dump = mutation._cosmic(work, "cosmic-ray", "dump", "session.sqlite").splitlines()
+    jobs = [json.loads(line) for line in dump]
+    specs = [item["mutations"][0] for item, result in jobs if result is None][:3]  # pending
+    rows = [
+        _row(s["operator_name"].removeprefix("core/"), s["occurrence"], s["start_pos"][0], o)
+        for s, o in zip(specs, ["killed", "survived", "timeout"], strict=True)
+    ]
+    summary = {"source_sha256": mutation.source_sha256(TINY.encode()), "seconds": 42}
+    mutation.RESULTS.mkdir()
+    (mutation.RESULTS / "pkg.tiny.json").write_text(json.dumps({**summary, "mutants_run": rows}))
+
+    assert mutation._resume_recorded(work, module) == 3
+    run, left = mutation._mutants(work, module)
+    key = lambda r: (r["operator"], r["occurrence"])  # noqa: E731
+    assert sorted(run, key=key) == sorted(rows, key=key)
+    assert left == pending - 3
+    assert (work / "seconds").read_text() == "42"
+
+    changed = tmp_path / "changed"
+    (changed / "pkg").mkdir(parents=True)
+    (changed / module).write_text(TINY.replace("3", "4"))
+    _new_session(changed, module)
+    assert mutation._resume_recorded(changed, module) == 0
+    assert mutation._mutants(changed, module) == ([], pending)
