@@ -1,7 +1,8 @@
-"""WOA's edge that mutation testing found untested (tools/results/mutation.md): a whale with
+"""WOA's edges that mutation testing found untested (tools/results/mutation.md): a whale with
 p < 0.5 searches toward a random whale (eq. 35) when |A| >= 1, the bound included, and
 encircles the leader (eq. 31) when |A| < 1. A = 2 a r1 - a is exactly +-1 for a = 2 and
-r1 = 0.75 or 0.25, draws that numpy's generator can make."""
+r1 = 0.75 or 0.25, draws that numpy's generator can make. A whale with p = 0.5, the bound
+included, spirals (eq. 34)."""
 
 from __future__ import annotations
 
@@ -51,3 +52,12 @@ def test_a_whale_just_inside_the_bound_encircles_the_leader():
     A, C = 2 * a * r1 - a, 2 * r2
     assert abs(A) < 1.0
     assert np.array_equal(moved, TARGET - A * np.abs(C * TARGET - X))  # eq. 31
+
+
+@pytest.mark.parametrize("r1", [0.75, 0.6])  # |A| = 1 and |A| = 0.4
+def test_a_whale_at_p_one_half_spirals_around_the_leader(r1):
+    """Eq. 34 takes the spiral for p >= 0.5, the bound included, whatever |A|; with l = 0 the
+    spiral puts the whale at X* + |X* - X| (eq. 33)."""
+    draws = ScriptedDraws(r1=r1, r2=0.25, p=0.5, mate=[1, 0])
+    moved = whale_moves(draws, X, TARGET, a=2.0, b=1.0)
+    assert np.array_equal(moved, TARGET + np.abs(TARGET - X))
