@@ -263,8 +263,9 @@ def main() -> None:
         "- Realtime telemetry is 10 Hz of wall time whatever the speed-up. Roll commands leave "
         "up to 20 ms (at most 10 steps) early and the vehicle holds each until its step, so "
         "realtime flights match the plan until the ground link cannot keep that lead.",
-        "- The command-line times include starting Python, importing the package (about 3 s "
-        "for the whole CLI) and starting the SITL child.",
+        "- The command-line times include starting Python, importing what the command needs "
+        "(numba, scipy, pandas, pymavlink: about a second) and the SITL child's boot, which "
+        "`plan-and-fly` overlaps with its planning, or with preparing the flight.",
     ]
     write_page(RESULTS, lines)
     print("\n".join(lines))
