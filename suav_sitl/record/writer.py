@@ -289,10 +289,14 @@ class FlightRecorder(RecorderBase):
         meanwhile is raised after it)."""
         with self._signals_held(), self._lock:
             if not self._closed:
-                self._drain()
-                self._writer.flush()
-                self._writer.wait()
-                self._last_flush = monotonic()
+                self._flush_now()
+
+    def _flush_now(self) -> None:
+        """Encode the queue, close the chunk in progress and write it (lock held)."""
+        self._drain()
+        self._writer.flush()
+        self._writer.wait()  # on disk now: an interrupted run loses one flush interval
+        self._last_flush = monotonic()
 
     @contextlib.contextmanager
     def _signals_held(self) -> Iterator[None]:
@@ -321,10 +325,7 @@ class FlightRecorder(RecorderBase):
     def _leave_write(self) -> None:
         try:
             if monotonic() - self._last_flush >= self.flush_interval:
-                self._drain()
-                self._writer.flush()
-                self._writer.wait()  # on disk now: an interrupted run loses one interval
-                self._last_flush = monotonic()
+                self._flush_now()
         finally:
             self._lock.release()
         if get_ident() == self._main_ident:

@@ -15,7 +15,7 @@ import errno
 import select
 import socket
 import time
-from collections.abc import Callable, Container, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from suav_sitl.errors import UserError
@@ -26,7 +26,7 @@ HOST = "127.0.0.1"
 MAX_DATAGRAMS_PER_CALL = 512
 RECEIVE_BUFFER = 1 << 20  # [bytes] asked for on the vehicle's socket
 _MAX_DATAGRAM = 65535
-#: [bytes] the most that :meth:`UdpLink.send_together` puts in one datagram: under the
+#: [bytes] the most that :meth:`UdpLink.send_packed` puts in one datagram: under the
 #: loopback and Ethernet MTU (1500 bytes less the IP and UDP headers), so none is fragmented.
 DATAGRAM_PAYLOAD = 1400
 
@@ -163,20 +163,6 @@ class UdpLink:
         self.counters.messages_out += 1
         return frame
 
-    def send_together(self, messages: list, wanted: Mapping[Address, Container[int]]) -> None:
-        """Send ``messages``, each packed once, to every address of ``wanted`` the ones whose
-        ids it wants, the frames of each address together in as few datagrams of at most
-        :data:`DATAGRAM_PAYLOAD` bytes as they fit (a UDP datagram may carry several MAVLink
-        frames; pymavlink, MAVProxy and MAVSDK read them all)."""
-        packed = []
-        for message in messages:
-            msg_id = message.get_msgId()
-            to = [address for address, ids in wanted.items() if msg_id in ids]
-            if to:
-                packed.append((message, self.pack_counted(message), to))
-        for address in wanted:
-            self.send_packed([(m, frame) for m, frame, to in packed if address in to], address)
-
     def pack_counted(self, message) -> bytes:
         """:meth:`pack`, counted as a message sent (``counters.messages_out``)."""
         self.counters.messages_out += 1
@@ -184,7 +170,8 @@ class UdpLink:
 
     def send_packed(self, packed: list[tuple[object, bytes]], address: Address) -> None:
         """Send packed (message, frame) pairs to ``address``, together in as few datagrams of
-        at most :data:`DATAGRAM_PAYLOAD` bytes as they fit."""
+        at most :data:`DATAGRAM_PAYLOAD` bytes as they fit (a UDP datagram may carry several
+        MAVLink frames; pymavlink, MAVProxy and MAVSDK read them all)."""
         datagram = b""
         for message, frame in packed:
             if datagram and len(datagram) + len(frame) > DATAGRAM_PAYLOAD:
