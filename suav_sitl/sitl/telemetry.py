@@ -137,6 +137,8 @@ class Telemetry:
         self.last_sent = -math.inf
         self.rates = StreamRates()
         self._builders = self._make_builders()
+        #: Each message id's place in the set.
+        self._rank = {msg_id: k for k, (msg_id, _) in enumerate(self._builders)}
 
     def heartbeat(self):
         """HEARTBEAT: ArduPlane's mode flags for the vehicle's mode, armed or not.
@@ -316,8 +318,7 @@ class Telemetry:
         is packed. The exact records come first in the set, so a lockstep ground link,
         which is due little else at most steps, has them before the whole set is built
         for a ground station that watches."""
-        link = self.peers.link
-        rank = {msg_id: k for k, (msg_id, _) in enumerate(self._builders)}
+        link, rank = self.peers.link, self._rank
         last = {target: max(rank[i] for i in ids) for target, ids in due.items() if ids}
         packed: dict[Address, list] = {target: [] for target in last}
         wanted = set().union(*due.values())
