@@ -72,16 +72,16 @@ def fly_lockstep(
 
     scenario_file = folder / "scenario.toml"
     scenario_file.write_text(plan.scenario_text, encoding="utf-8")
-    recorder, observer = None, None
+    recording = observer = None
     if variant == "log":
-        recorder, observer = fly._recorder(argparse.Namespace(log=str(log)), plan, plan.scenario)
+        recording = observer = fly._recorder(argparse.Namespace(log=str(log)), plan, plan.scenario)
     elif variant == "background":
         from suav_sitl.record import DOWNLINK, UPLINK, open_recorder
 
         recorder = open_recorder(
             log, plan.scenario, source="sitl", plan=plan, seed=plan.seed, background=True
         )
-        observer = fly._RecorderObserver(recorder, plan, UPLINK, DOWNLINK)
+        recording = observer = fly._RecorderObserver(recorder, plan, UPLINK, DOWNLINK)
     elif variant == "noop":
         observer = NoOpObserver()
     port = free_udp_port()
@@ -97,8 +97,8 @@ def fly_lockstep(
         if ground is not None:
             ground.close()
         fly.stop_child(child)
-        if recorder is not None:
-            recorder.close()
+        if recording is not None:
+            recording.close()
     return result.wall_time, cpu
 
 
@@ -295,12 +295,18 @@ def main(argv: list[str] | None = None) -> int:
         "Runs [s]: "
         + "; ".join(f"{v}: {', '.join(f'{x:.3f}' for x in times[v])}" for v in times)
         + ".",
-        "",
-        "The whole command a user runs, `suav-sitl plan-and-fly` on the default scenario "
-        f"(planning included), best of {args.commands} interleaved runs: "
-        f"{min(command_times[False]):.2f} s without `--log`, "
-        f"{min(command_times[True]):.2f} s with it "
-        f"({(min(command_times[True]) / min(command_times[False]) - 1) * 100:+.1f} %).",
+        *(
+            [
+                "",
+                "The whole command a user runs, `suav-sitl plan-and-fly` on the default "
+                f"scenario (planning included), best of {args.commands} interleaved runs: "
+                f"{min(command_times[False]):.2f} s without `--log`, "
+                f"{min(command_times[True]):.2f} s with it "
+                f"({(min(command_times[True]) / min(command_times[False]) - 1) * 100:+.1f} %).",
+            ]
+            if args.commands > 0
+            else []
+        ),
         "",
         "The recorder's own calls, replaying that flight's log into a new recorder "
         "(best of 3; encoding, chunking and zstd included):",

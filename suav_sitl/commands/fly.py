@@ -155,16 +155,16 @@ class StopSignals:
 
 
 def _recorder(args: argparse.Namespace, plan: Plan, air):
-    """The MCAP recorder (and the observer that feeds it), or (None, None). The log's
-    scenario is ``air``, the one the vehicle flew in; its plan is ``plan``."""
+    """The ground-link observer that records to the MCAP log (its ``recorder``), or None.
+    The log's scenario is ``air``, the one the vehicle flew in; its plan is ``plan``."""
     if args.log is None:
-        return None, None
+        return None
     try:
         from suav_sitl.record import DOWNLINK, UPLINK, FlightRecorder
     except ImportError as error:
         raise UserError(f"--log is not available: the MCAP recorder is missing ({error})") from None
     recorder = FlightRecorder(args.log, air, source="sitl", plan=plan, seed=plan.seed)
-    return recorder, _RecorderObserver(recorder, plan, UPLINK, DOWNLINK)
+    return _RecorderObserver(recorder, plan, UPLINK, DOWNLINK)
 
 
 def _tlog(args: argparse.Namespace):
@@ -177,7 +177,17 @@ def _tlog(args: argparse.Namespace):
 
 
 class _RecorderObserver:
-    """Feeds the ground link's hooks into a :class:`suav_sitl.record.FlightRecorder`."""
+    """Feeds the ground link's hooks into a recorder (:class:`suav_sitl.record.Recorder`),
+    at the moments the link has to spare.
+
+    What the vehicle sends is held, as the recorder calls it makes, until the link next
+    sends: then the vehicle is working on that message (in lockstep, flying its step), and
+    the held calls go to the recorder, which encodes them at once (``drain``). So the
+    recording is done while the link would wait, not between a step's telemetry and the
+    next command: in a lockstep flight it costs no wall time where a core is free (see
+    ``tools/results/bench_record.md``). The calls, their arguments and their order are
+    those made at once; :meth:`close` delivers what is still held, then closes the log.
+    """
 
     def __init__(self, recorder, plan: Plan, uplink: str, downlink: str):
         self.recorder = recorder
@@ -186,6 +196,7 @@ class _RecorderObserver:
         self.t0 = 0.0
         self.directions = {"tx": uplink, "rx": downlink}
         self.flying = False
+        self._held: list[tuple] = []  # (method, args, keywords) not yet given to the recorder
 
     def on_flight_start(self, plan, info: dict) -> None:
         self.t0 = info["first_step"] * self.dt
@@ -193,14 +204,22 @@ class _RecorderObserver:
 
     def on_flight_end(self, result) -> None:
         self.flying = False
+        self.deliver()
 
     def on_mavlink(self, event) -> None:
         t = 0.0 if math.isnan(event.sim_time) else max(event.sim_time - self.t0, 0.0)
-        self.recorder.record_mavlink(
-            t, event.raw, self.directions[event.direction], name=event.name, msg_id=event.msg_id
+        held = self._held
+        held.append(
+            (
+                self.recorder.record_mavlink,
+                (t, event.raw, self.directions[event.direction]),
+                {"name": event.name, "msg_id": event.msg_id},
+            )
         )
-        if event.name == "STATUSTEXT" and event.direction == "rx":
-            self.recorder.event(t, event.message.text)
+        if event.direction == "tx":
+            self.deliver()  # the vehicle works on what was just sent
+        elif event.name == "STATUSTEXT":
+            held.append((self.recorder.event, (t, event.message.text), {}))
 
     def on_telemetry(self, state) -> None:
         if not self.flying:
@@ -211,13 +230,31 @@ class _RecorderObserver:
         if math.isnan(command):
             k = round(record["t"] / self.dt)
             command = float(self.banks[k]) if 0 <= k < len(self.banks) else None
-        self.recorder.record_step(
-            record,
-            command,
-            latitude=state.latitude_deg,
-            longitude=state.longitude_deg,
-            altitude=state.z,
+        self._held.append(
+            (
+                self.recorder.record_step,
+                (record, command),
+                {
+                    "latitude": state.latitude_deg,
+                    "longitude": state.longitude_deg,
+                    "altitude": state.z,
+                },
+            )
         )
+
+    def deliver(self) -> None:
+        """Make the held calls, in order, and have the recorder encode them."""
+        held, self._held = self._held, []
+        for method, args, keywords in held:
+            method(*args, **keywords)
+        self.recorder.drain()
+
+    def close(self) -> None:
+        """Deliver what is held (even on an exception's way out), then close the log."""
+        try:
+            self.deliver()
+        finally:
+            self.recorder.close()
 
 
 def _linux_pdeathsig() -> None:  # pragma: no cover - runs in the child before exec
@@ -348,7 +385,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         air = scenario = scenario_from_args(args)
         scenario_text = scenario.text
-    child = ground = recorder = tlog = None
+    child = ground = recording = tlog = None
     stop = StopSignals()
     try:
         with stop, tempfile.TemporaryFile("w+", encoding="utf-8") as scenario_file:
@@ -371,9 +408,9 @@ def run(args: argparse.Namespace) -> int:
                 print(f"warning: the plan is not feasible ({plan.infeasible_reason}); flying it")
             # The mission and the guidance, made while the child boots (on the other core).
             prepared = stop.wait_for(lambda: ground_flight.prepare(plan, args.guidance))
-            recorder, observer = _recorder(args, plan, air)
+            recording = _recorder(args, plan, air)
             tlog = _tlog(args)
-            observers = [o for o in (stop, observer, tlog) if o is not None]
+            observers = [o for o in (stop, recording, tlog) if o is not None]
             ground = GroundLink(port, observers=observers, signing_key=signing_key_from_args(args))
             _connect(ground, child, stop)
             result = ground.fly(plan, speed, guidance=args.guidance, prepared=prepared)
@@ -383,8 +420,8 @@ def run(args: argparse.Namespace) -> int:
         with contextlib.ExitStack() as cleanup:
             if tlog is not None:
                 cleanup.callback(tlog.close)
-            if recorder is not None:
-                cleanup.callback(recorder.close)
+            if recording is not None:
+                cleanup.callback(recording.close)  # delivers what it holds, closes the log
             if child is not None:
                 cleanup.callback(stop_child, child)
             if ground is not None:

@@ -254,6 +254,10 @@ class BackgroundRecorder(RecorderBase):
             self._schema_cache[cls] = schema
         self.write_encoded(topic, schema[0], schema[1], message.SerializeToString(), t)
 
+    def drain(self) -> None:
+        """Nothing to do: the child encodes what it is sent (see
+        :meth:`FlightRecorder.drain`)."""
+
     flush = _forwarded("flush")
     write_encoded = _forwarded("write_encoded")
     add_metadata = _forwarded("add_metadata")

@@ -42,8 +42,11 @@ Speed: ``record_step`` and ``record_mavlink`` only queue their arguments; every 
 in one vectorised call, the per-step messages written straight to protobuf wire format
 (:mod:`suav_sitl.record.wire`) and packed into chunks by :mod:`suav_sitl.record.mcapio`,
 which compresses each closed chunk in a thread (zstd runs without the GIL, beside the flight
-loop). ``open_recorder(..., background=True)`` (:mod:`suav_sitl.record.recorder`) moves that work
-into a child process (:mod:`suav_sitl.record.spool`), which pays off where a core is free.
+loop). :meth:`FlightRecorder.drain` encodes the queue at a moment of the caller's choosing:
+``plan-and-fly --log`` drains once the vehicle is working on the step just commanded, so
+the encoding runs while the ground link would wait. ``open_recorder(..., background=True)``
+(:mod:`suav_sitl.record.recorder`) moves that work into a child process
+(:mod:`suav_sitl.record.spool`), which pays off where a core is free.
 
 Nothing lost: the file is written through an unbuffered descriptor, so every chunk the
 writer emits is in the kernel at once and survives SIGKILL. The queue is encoded and the
@@ -283,6 +286,13 @@ class FlightRecorder(RecorderBase):
                 finally:
                     self._file.close()
                     self._restore_signal_handlers()
+
+    def drain(self) -> None:
+        """Encode the queued steps and frames now, at a moment the caller has to spare (the
+        ground link's recorder calls it once the vehicle is working on the next step);
+        they are otherwise encoded every few steps, in the call that queues them."""
+        if not self._closed:
+            self._drain_now()
 
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the kernel (a signal that comes
