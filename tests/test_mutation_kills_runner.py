@@ -61,3 +61,30 @@ def test_the_options_after_out_are_keyword_only(folder, tmp_path):  # noqa: F811
     assert summary.done == N_CELLS
     with pytest.raises(TypeError):
         run_sweep(spec, tmp_path, None)  # type: ignore[misc] - workers only by name
+
+
+def test_six_failures_name_five_and_count_the_sixth():
+    text = _summary(total=10, skipped=1, ran=2, n_failed=6).lines()
+    assert sum(line.startswith("  failed cell ") for line in text) == 5
+    assert "  ... and 1 more (see failed.json)" in text
+
+
+class ClosingEngine(CountingEngine):
+    """A counting engine that remembers how often it was closed."""
+
+    def __init__(self):
+        super().__init__()
+        self.closed = 0
+
+    def close(self):
+        self.closed += 1
+
+
+def test_the_sweep_closes_the_engine_it_made_and_not_the_caller_s(folder, tmp_path, monkeypatch):  # noqa: F811
+    made = ClosingEngine()
+    monkeypatch.setattr("suav_sitl.sweep.runner.make_engine", lambda workers, scheduler: made)
+    run_sweep(_spec(folder), tmp_path / "own", progress=False)
+    assert made.closed == 1 and made.sent  # its own engine ran the cells, then was closed
+    given = ClosingEngine()
+    run_sweep(_spec(folder), tmp_path / "given", engine=given, progress=False)
+    assert given.sent and given.closed == 0  # the caller's engine stays the caller's to close
