@@ -117,7 +117,11 @@ _REPLAY = ["tests/test_replay_bounds.py", "tests/test_replay.py"]
 #: The pytest arguments that cover each module in scope (issue 18): the fast, direct tests
 #: first, since pytest stops at the first failure.
 MODULE_TESTS: dict[str, list[str]] = {
-    "suav_sitl/cost.py": ["tests/test_planner.py", "tests/test_regression.py"],
+    "suav_sitl/cost.py": [
+        "tests/test_constraints.py",
+        "tests/test_planner.py",
+        "tests/test_regression.py",
+    ],
     "suav_sitl/record/replay_checks.py": _REPLAY,
     "suav_sitl/sweep/store.py": _SWEEP,
     "suav_sitl/sweep/spec.py": _SWEEP,
