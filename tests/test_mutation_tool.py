@@ -146,3 +146,26 @@ def test_a_new_session_of_the_same_source_takes_the_recorded_outcomes(
     _new_session(changed, module)
     assert mutation._resume_recorded(changed, module) == 0
     assert mutation._mutants(changed, module) == ([], pending)
+
+
+def _collected(args: list[str]) -> set[str]:
+    """The test ids pytest selects with ``args`` (collection only)."""
+    command = [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"]
+    done = subprocess.run(
+        command + args, cwd=mutation.ROOT, capture_output=True, text=True, check=False
+    )
+    return {line for line in done.stdout.splitlines() if "::" in line}
+
+
+def test_a_module_s_mutants_run_every_test_of_its_kill_file() -> None:
+    """A selection option among a module's tests (a ``-k``, a ``--deselect``) must not drop
+    a test written to kill its mutants: one whose name held "killed" once went unrun. (The
+    sweep modules are the ones with such options.)"""
+    modules = sorted(m for m in mutation.MODULE_TESTS if "/sweep/" in m)
+    kill_files = [mutation.test_args(m)[0] for m in modules]
+    assert all(f.startswith("tests/test_mutation_kills_") for f in kill_files)
+    selected = _collected(kill_files + mutation.MODULE_TESTS[modules[0]])
+    assert all(mutation.MODULE_TESTS[m] == mutation.MODULE_TESTS[modules[0]] for m in modules)
+    for kills in kill_files:
+        written = _collected([kills])
+        assert written and written <= selected, kills

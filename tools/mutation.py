@@ -109,8 +109,18 @@ _SWEEP = [
     "tests/test_sweep_wind.py",  # the [fly] table and the guidance of flying cells
     "tests/test_properties_more.py",
     "tests/test_sweep.py",
-    "-k",
-    "not dask and not killed",  # the engines' process handling: slow, and not this code
+    # The engines' process handling: slow, and not this code. Named one by one: a ``-k``
+    # expression would also drop any test of the kill files whose name holds its words.
+    *(
+        f"--deselect=tests/test_sweep.py::{name}"
+        for name in (
+            "test_killed_local_worker_gets_its_cell_retried",
+            "test_killed_client_leaves_no_workers_and_resumes",
+            "test_dask_sweep_gives_the_same_rows_as_the_local_pool",
+            "test_killed_dask_worker_mid_sweep_every_cell_exactly_once",
+            "test_unreachable_dask_scheduler_is_one_user_error",
+        )
+    ),
 ]
 _REPLAY = ["tests/test_replay_bounds.py", "tests/test_replay.py"]
 
