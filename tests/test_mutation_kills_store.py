@@ -93,3 +93,125 @@ def test_a_cell_file_of_another_format_version_is_rerun(folder, tmp_path):  # no
     engine = CountingEngine()
     run_sweep(_spec(folder), tmp_path, engine=engine, progress=False)
     assert engine.sent == [[key]]
+
+
+def _damage_one_cell(folder, tmp_path, change) -> str:  # noqa: F811
+    """Run the sweep, then edit one finished cell's row with ``change(row)``; its key."""
+    import json
+
+    run_sweep(_spec(folder), tmp_path, engine=CountingEngine(), progress=False)
+    store = ResultStore(tmp_path)
+    key = sorted(store.done_keys())[0]
+    record = json.loads(store.cell_path(key).read_text())
+    change(record["row"])
+    store.cell_path(key).write_text(json.dumps(record))
+    return key
+
+
+def _set(name, value):
+    def change(row):
+        row[name] = value
+
+    return change
+
+
+def _drop(name):
+    def change(row):
+        del row[name]
+
+    return change
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        _drop("energy_min"),  # an outcome column missing
+        _drop("nfev"),  # an integer column missing
+        _set("energy_min", [1.0]),  # not a number, nor any scalar
+        _set("energy_min", "12.5"),  # a number column holding text
+        _set("energy_min", float("nan")),  # a column a planned cell always has finite
+        _set("seed", 1.5),  # an integer column holding a float ...
+        _set("seed", True),  # ... or a bool
+        _set("feasible", 1),  # a bool column holding a number
+        _set("method", 3),  # a text column holding a number
+        _set("cost", "12.5"),  # a cost that is not a number ...
+        _set("cost", float("nan")),  # ... or not finite (None stands for an infinite one)
+    ],
+    ids=[
+        "missing outcome",
+        "missing int",
+        "list",
+        "text number",
+        "nan",
+        "float seed",
+        "bool seed",
+        "int flag",
+        "number text",
+        "text cost",
+        "nan cost",
+    ],
+)
+def test_a_damaged_cell_file_is_planned_again(folder, tmp_path, change):  # noqa: F811
+    key = _damage_one_cell(folder, tmp_path, change)
+    store = ResultStore(tmp_path)
+    assert store.read_cell(key) is None
+    engine = CountingEngine()
+    run_sweep(_spec(folder), tmp_path, engine=engine, progress=False)
+    assert engine.sent == [[key]]  # that cell alone, planned again
+
+
+def test_every_good_cell_is_found_among_stray_and_bad_files(folder, tmp_path):  # noqa: F811
+    """One file that is not a cell, or one bad cell file, does not end the scan."""
+    run_sweep(_spec(folder), tmp_path, engine=CountingEngine(), progress=False)
+    store = ResultStore(tmp_path)
+    good = store.done_keys()
+    assert len(good) >= 4
+    for n in range(6):  # among the good ones in the folder's order, whatever it is
+        (store.cells_dir / f"notes{n}.json").write_text("{}")
+        (store.cells_dir / f"{n:0{KEY_LENGTH}x}.json").write_text("half a file")
+    assert store.done_keys() == good
+
+
+@pytest.mark.parametrize("text", ["{not json", None])
+def test_an_unreadable_manifest_is_one_user_error(tmp_path, text):
+    path = tmp_path / "manifest.json"
+    if text is None:
+        path.mkdir()  # reading it raises an OSError
+    else:
+        path.write_text(text)  # reading it raises a ValueError
+    with pytest.raises(UserError, match="manifest.json: cannot read"):
+        ResultStore(tmp_path).read_manifest()
+
+
+def test_the_table_has_the_scenario_text_unless_asked_not_to(folder, tmp_path):  # noqa: F811
+    run_sweep(_spec(folder), tmp_path, engine=CountingEngine(), progress=False)
+    store = ResultStore(tmp_path)
+    assert "scenario_text" in store.table().columns
+    assert "scenario_text" not in store.table(with_text=False).columns
+
+
+def test_a_flying_sweep_stopped_before_its_first_cell_has_typed_flown_flags(folder, tmp_path):  # noqa: F811
+    import json
+
+    from suav_sitl.sweep.store import FLOWN_COLUMNS, outcome_columns
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(_spec(folder), tmp_path, engine=CountingEngine(stop_after=0), progress=False)
+    manifest_path = tmp_path / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    manifest["outcomes"] = list(outcome_columns(True))  # as a sweep with [fly] writes it
+    manifest_path.write_text(json.dumps(manifest))
+    table = read_results(tmp_path)
+    assert len(table) == 0
+    for name in ("flown_arrived", "flown_clear", "flown_feasible"):
+        assert name in FLOWN_COLUMNS
+        assert table[name].dtype == bool, name
+
+
+def test_the_parquet_file_holds_the_table_s_columns_and_no_index(folder, tmp_path):  # noqa: F811
+    """Other readers (pyarrow, DuckDB, polars) see the columns alone: no index column."""
+    import pyarrow.parquet as pq
+
+    run_sweep(_spec(folder), tmp_path, engine=CountingEngine(), progress=False)
+    columns = pq.read_table(tmp_path / "results.parquet").column_names
+    assert columns == list(read_results(tmp_path).columns)
