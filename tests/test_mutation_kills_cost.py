@@ -44,20 +44,6 @@ def test_a_cost_cannot_be_changed_once_computed():
 # The constraint-based plans (Constraints, constraint_penalty, the graded penalties).
 
 
-def _rollouts(outcome, n_steps, e_final, e_min, distance=0.0, dt=0.1):
-    """A BatchRollout of given outcomes; flight time = n_steps * dt [s]."""
-    n = len(outcome)
-    return rifds.BatchRollout(
-        outcome=np.asarray(outcome),
-        n_steps=np.asarray(n_steps),
-        energy_final=np.asarray(e_final, dtype=float),
-        energy_min=np.asarray(e_min, dtype=float),
-        shadow_steps=np.zeros(n, dtype=int),
-        goal_distance=np.full(n, distance, dtype=float),
-        dt=dt,
-    )
-
-
 def test_a_minimum_energy_is_met_at_its_bound_and_missed_just_below():
     # 50 s flights arriving with 100 J (at the bound), 0.5 J short, and 50 J to spare
     batch = batch_of([rifds.ARRIVED] * 3, [500] * 3, [100.0, 99.5, 150.0], [5.0] * 3)
@@ -73,7 +59,7 @@ def test_a_minimum_energy_is_met_at_its_bound_and_missed_just_below():
 
 def test_a_maximum_time_is_met_at_its_bound_and_missed_just_past_it():
     # dt = 0.5 s: 120, 121 and 80 steps are 60, 60.5 and 40 s exactly
-    batch = _rollouts([rifds.ARRIVED] * 3, [120, 121, 80], [100.0, 120.0, 90.0], [5.0] * 3, dt=0.5)
+    batch = batch_of([rifds.ARRIVED] * 3, [120, 121, 80], [100.0, 120.0, 90.0], [5.0] * 3, dt=0.5)
     cost = path_cost(batch, 1.0, 0.0, Constraints(max_time=60.0))
     assert cost.violation.tolist() == [0.0, 0.5, 0.0]  # no credit for time to spare
     assert list(cost.feasible) == [True, False, True]
@@ -90,7 +76,7 @@ def test_the_graded_penalty_is_halfway_between_its_floors_at_a_miss_of_one():
 
 def test_a_path_ranked_collided_or_depleted_is_not_also_counted_as_a_miss():
     # all three arrive (or end) 80 J short of the 100 J asked; only the third one arrives
-    batch = _rollouts(
+    batch = batch_of(
         [rifds.COLLIDED, rifds.STEP_CAP, rifds.ARRIVED], [300] * 3, [20.0] * 3, [5.0, 5.0, -4.0],
         distance=30.0,
     )  # fmt: skip

@@ -24,7 +24,8 @@ def small_plan(scenario):
     return plan(scenario, method="iwoa", seed=3, **SMALL)
 
 
-def batch_of(outcome, n_steps, e_final, e_min, distance=0.0):
+def batch_of(outcome, n_steps, e_final, e_min, distance=0.0, dt=0.1):
+    """A BatchRollout of given outcomes; flight time = n_steps * dt [s]."""
     n = len(outcome)
     return rifds.BatchRollout(
         outcome=np.asarray(outcome),
@@ -33,7 +34,7 @@ def batch_of(outcome, n_steps, e_final, e_min, distance=0.0):
         energy_min=np.asarray(e_min, dtype=float),
         shadow_steps=np.zeros(n, dtype=int),
         goal_distance=np.full(n, distance, dtype=float),
-        dt=0.1,
+        dt=dt,
     )
 
 
