@@ -8,6 +8,7 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from suav_sitl.commands.fly import _RecorderObserver
 from suav_sitl.flight_record import FIELDS
@@ -134,3 +135,31 @@ def test_a_logged_lockstep_flight_matches_the_plan(tmp_path):
     np.testing.assert_allclose(log.samples["energy"], PLAN.samples["energy"], rtol=0, atol=1e-5)
     failed = [check.name for check in run_checks(log) if check.status == "fail"]
     assert failed == []
+
+
+class FailingAt(CallLog):
+    """A recorder that fails once on the frame of each given time (a full disk, say)."""
+
+    def __init__(self, *times):
+        super().__init__()
+        self.fail_at = set(times)
+
+    def record_mavlink(self, t, data, direction, *, name=None, msg_id=None):
+        if t in self.fail_at:
+            self.fail_at.discard(t)
+            raise OSError(f"no space left on device at t = {t}")
+        super().record_mavlink(t, data, direction, name=name, msg_id=msg_id)
+
+
+def test_a_failing_call_loses_itself_only_and_close_warns_instead_of_raising():
+    recorder = FailingAt(2.0, 3.0)
+    observer = _RecorderObserver(recorder, PLAN, "uplink", "downlink")
+    for t in (1.0, 2.0, 3.0):
+        observer.on_mavlink(_event("rx", "ATTITUDE", t))
+    with pytest.raises(OSError, match="t = 2.0"):  # the ground link warns and drops the observer
+        observer.on_mavlink(_event("tx", "SET_ATTITUDE_TARGET", 4.0))
+    assert [c[1] for c in recorder.calls] == [1.0]  # the rest is still held
+    with pytest.warns(UserWarning, match="t = 3.0"):  # fails again while closing: a warning
+        observer.close()
+    assert [c[1] for c in recorder.calls if c[0] == "frame"] == [1.0, 4.0]
+    assert recorder.calls[-1] == ("close",)

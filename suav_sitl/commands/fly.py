@@ -18,6 +18,8 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
+from collections import deque
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -186,7 +188,8 @@ class _RecorderObserver:
     recording is done while the link would wait, not between a step's telemetry and the
     next command: in a lockstep flight it costs no wall time where a core is free (see
     ``tools/results/bench_record.md``). The calls, their arguments and their order are
-    those made at once; :meth:`close` delivers what is still held, then closes the log.
+    those made at once; a call that fails loses itself only, and :meth:`close` delivers
+    what is still held, then closes the log.
     """
 
     def __init__(self, recorder, plan: Plan, uplink: str, downlink: str):
@@ -196,7 +199,7 @@ class _RecorderObserver:
         self.t0 = 0.0
         self.directions = {"tx": uplink, "rx": downlink}
         self.flying = False
-        self._held: list[tuple] = []  # (method, args, keywords) not yet given to the recorder
+        self._held: deque[tuple] = deque()  # (method, args, keywords) not yet made
 
     def on_flight_start(self, plan, info: dict) -> None:
         self.t0 = info["first_step"] * self.dt
@@ -243,16 +246,27 @@ class _RecorderObserver:
         )
 
     def deliver(self) -> None:
-        """Make the held calls, in order, and have the recorder encode them."""
-        held, self._held = self._held, []
-        for method, args, keywords in held:
+        """Make the held calls, in order, and have the recorder encode them. A call is
+        taken off only as it is made: if one raises, the rest stay held for :meth:`close`."""
+        held = self._held
+        while held:
+            method, args, keywords = held.popleft()
             method(*args, **keywords)
         self.recorder.drain()
 
     def close(self) -> None:
-        """Deliver what is held (even on an exception's way out), then close the log."""
+        """Deliver what is held (even on an exception's way out), then close the log. A held
+        call that fails here is a warning, as a failing hook is for the ground link, so that
+        it cannot replace the exception a run is ending with; the calls after it are made."""
         try:
-            self.deliver()
+            while True:
+                try:
+                    self.deliver()
+                    break
+                except Exception as error:  # noqa: BLE001 - reported; the rest still delivered
+                    warnings.warn(f"the flight recorder failed: {error!r}", stacklevel=2)
+                    if not self._held:
+                        break
         finally:
             self.recorder.close()
 
