@@ -169,3 +169,69 @@ def test_a_module_s_mutants_run_every_test_of_its_kill_file() -> None:
     for kills in kill_files:
         written = _collected([kills])
         assert written and written <= selected, kills
+
+
+DIFF = """--- mutation diff ---
+--- a/m.py
++++ b/m.py
+@@ -3,3 +3,3 @@
+ def f(xs):
+-    return xs[0] + 1
++    return xs[ -1] + 1
+"""
+
+
+def test_a_mutant_s_change_is_its_removed_and_added_source_without_whitespace() -> None:
+    assert mutation.changed_source(DIFF) == ("returnxs[0]+1", "returnxs[-1]+1")
+
+
+def _entries(tmp_path: Path, text: str) -> list[dict]:
+    path = tmp_path / "equivalents.toml"
+    path.write_text(text)
+    return mutation.load_equivalents(path).get("m.py", [])
+
+
+def test_a_listed_survivor_counts_as_equivalent_and_an_unlisted_one_does_not(
+    tmp_path: Path,
+) -> None:
+    entries = _entries(
+        tmp_path,
+        '[[equivalent]]\nmodule = "m.py"\nremoved = "return xs[0] + 1"\n'
+        'added = "return xs[-1] + 1"\nwhy = "xs has one element"\n',
+    )
+    other = DIFF.replace("xs[ -1]", "xs[1]")
+    rows = [
+        {**_row("A", 0, 4, "killed"), "diff": ""},
+        {**_row("B", 0, 4, "timeout"), "diff": ""},
+        {**_row("C", 0, 4, "survived"), "diff": DIFF},
+        {**_row("D", 0, 4, "survived"), "diff": other},
+        {**_row("E", 0, 2, mutation.EQUIVALENT_ANNOTATION), "diff": ""},
+    ]
+    assert mutation.equivalent_reason(rows[2], entries) == "xs has one element"
+    assert mutation.equivalent_reason(rows[3], entries) is None
+    results = {"module": "m.py", "mutants": 6, "pending": 1, "mutants_run": rows}
+    standing = mutation.module_standing(results, entries)
+    assert standing["run"] == 4 and standing["killed"] == 2 and standing["survived"] == 2
+    assert standing["equivalent"] == 2  # the listed survivor and the annotation
+    assert standing["unexplained"] == [(4, "D")]
+    assert standing["score"] == pytest.approx(50.0)
+    assert standing["score_non_equivalent"] == pytest.approx(200.0 / 3.0)
+
+
+def test_every_listed_equivalent_is_a_survivor_of_the_committed_results() -> None:
+    """A listed mutant that no committed run let survive is a claim nothing holds up: a test
+    kills it (then it was not equivalent), or its source is gone."""
+    survivors: dict[str, set[tuple[str, str]]] = {}
+    for path in mutation.RESULTS.glob("*.json"):
+        results = json.loads(path.read_text())
+        survivors[results["module"]] = {
+            mutation.changed_source(row["diff"])
+            for row in results["mutants_run"]
+            if row["outcome"] == "survived"
+        }
+    for module, entries in mutation.load_equivalents().items():
+        assert module in mutation.MODULE_TESTS, module
+        for entry in entries:
+            assert entry["why"].strip(), entry
+            change = (entry["removed"], entry["added"])
+            assert change in survivors.get(module, set()), (module, change)

@@ -2,6 +2,7 @@
 
     setsid -w nice -n 19 python tools/mutation.py suav_sitl/cost.py [--minutes 30]
     python tools/mutation.py --list            # the modules in scope and their tests
+    python tools/mutation.py --summary         # the committed results, every module
 
 Needs the ``mutation`` extra (``pip install -e .[mutation]``). CI does not run it: a module
 takes minutes to an hour, and the score is a measure of the tests, not a gate.
@@ -24,6 +25,14 @@ What it does, for the module given:
 4. writes ``tools/results/mutation/<module>.json`` (every mutant run and its outcome, and
    the sha256 of the module's source) and ``<module>.md`` (the score and the diff of each
    survivor). A timeout counts as killed, as in cosmic-ray, and is listed apart.
+
+Equivalent survivors. A survivor that no test can kill (it changes no behaviour) is listed
+in ``tools/mutation_equivalents.toml`` with the reason: its module, the source line(s) the
+mutant removes and the one(s) it puts in (whitespace ignored, so one entry covers the same
+change wherever the module makes it). The survivors' report marks each listed one with its
+reason, and ``--summary`` gives, over the committed results of every module, the score of
+the mutants run and the score of the non-equivalent ones, and names each survivor that is
+neither killed nor listed.
 
 Going on from the committed results. A session lives in ``$TMPDIR`` and is lost with the
 machine, but the results JSON keeps every mutant run. A new session (not with ``--fresh``)
@@ -84,6 +93,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -92,6 +102,7 @@ if TYPE_CHECKING:
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "tools" / "results" / "mutation"
+EQUIVALENTS = ROOT / "tools" / "mutation_equivalents.toml"  # survivors no test can kill, why
 WORK = Path(tempfile.gettempdir()) / "suav-mutation"  # one copy and session per module
 TIMEOUT_FACTOR = 3.0
 TIMEOUT_FLOOR = 60.0  # [s] well above a slow run of any module's tests on a loaded machine
@@ -378,10 +389,13 @@ def _write_results(summary: dict, rows: list[dict]) -> Path:
     stem = results_stem(summary["module"])
     (RESULTS / f"{stem}.json").write_text(json.dumps({**summary, "mutants_run": rows}, indent=1))
     lines = [f"# {summary['module']}", "", "```", json.dumps(summary, indent=1), "```", ""]
+    entries = load_equivalents().get(summary["module"], [])
     for row in rows:
         if row["outcome"] == "survived":
             head = f"## line {row['line']}: {row['operator']} in {row['definition']}"
             lines += [head, "", "```diff", row["diff"].strip(), "```", ""]
+            why = equivalent_reason(row, entries)
+            lines += [] if why is None else [f"Equivalent (listed): {why}", ""]
     equivalent = sorted({r["line"] for r in rows if r["outcome"] == EQUIVALENT_ANNOTATION})
     if equivalent:
         where = ", ".join(map(str, equivalent))
@@ -389,6 +403,108 @@ def _write_results(summary: dict, rows: list[dict]) -> Path:
     path = RESULTS / f"{stem}.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def _squeezed(text: str) -> str:
+    return "".join(text.split())
+
+
+def changed_source(diff: str) -> tuple[str, str]:
+    """The source a mutant's unified ``diff`` removes and the source it puts in, each with
+    all whitespace dropped (cosmic-ray's diffs respace what they change: ``x[ -1]``)."""
+    lines = diff.splitlines()
+    removed = [x[1:] for x in lines if x.startswith("-") and not x.startswith("---")]
+    added = [x[1:] for x in lines if x.startswith("+") and not x.startswith("+++")]
+    return _squeezed("".join(removed)), _squeezed("".join(added))
+
+
+def load_equivalents(path: Path = EQUIVALENTS) -> dict[str, list[dict]]:
+    """The listed equivalent mutants, by module: each a dict with ``removed``, ``added``
+    (whitespace dropped) and ``why``."""
+    listed: dict[str, list[dict]] = {}
+    for entry in tomllib.loads(path.read_text())["equivalent"]:
+        removed, added = _squeezed(entry["removed"]), _squeezed(entry["added"])
+        listed.setdefault(entry["module"], []).append({**entry, "removed": removed, "added": added})
+    return listed
+
+
+def equivalent_reason(row: dict, entries: list[dict]) -> str | None:
+    """Why the survivor ``row`` is equivalent, if ``entries`` (its module's) list it."""
+    removed, added = changed_source(row["diff"])
+    for entry in entries:
+        if (entry["removed"], entry["added"]) == (removed, added):
+            return entry["why"]
+    return None
+
+
+def module_standing(results: dict, entries: list[dict]) -> dict:
+    """One module's committed ``results`` against its listed equivalents: the counts, the
+    score of the mutants run and of the non-equivalent ones [%], and the survivors listed
+    as equivalent by none of ``entries`` (as (line, operator))."""
+    rows = results["mutants_run"]
+    run = [r for r in rows if r["outcome"] != EQUIVALENT_ANNOTATION]
+    dead = sum(r["outcome"] in ("killed", "timeout") for r in run)
+    survivors = [r for r in run if r["outcome"] == "survived"]
+    unexplained = [r for r in survivors if equivalent_reason(r, entries) is None]
+    scored = dead + len(survivors)
+    non_equivalent = dead + len(unexplained)
+    return {
+        "module": results["module"],
+        "mutants": results["mutants"],
+        "pending": results["pending"],
+        "run": len(run),
+        "killed": dead,
+        "survived": len(survivors),
+        "equivalent": len(survivors) - len(unexplained) + len(rows) - len(run),
+        "unexplained": [(r["line"], r["operator"]) for r in unexplained],
+        "score": 100.0 * dead / scored if scored else None,
+        "score_non_equivalent": 100.0 * dead / non_equivalent if non_equivalent else None,
+    }
+
+
+def standing(results_dir: Path = RESULTS, equivalents: Path = EQUIVALENTS) -> list[dict]:
+    """``module_standing`` of every module with committed results, in ``MODULE_TESTS``'
+    order, and the totals over them last (module ``"all"``)."""
+    listed = load_equivalents(equivalents)
+    found = {}
+    for path in results_dir.glob("*.json"):
+        results = json.loads(path.read_text())
+        found[results["module"]] = module_standing(results, listed.get(results["module"], []))
+    order = [m for m in MODULE_TESTS if m in found] + sorted(set(found) - set(MODULE_TESTS))
+    rows = [found[m] for m in order]
+    total = {"module": "all", "unexplained": [u for r in rows for u in r["unexplained"]]}
+    for key in ("mutants", "pending", "run", "killed", "survived", "equivalent"):
+        total[key] = sum(r[key] for r in rows)
+    scored = total["killed"] + total["survived"]
+    non_equivalent = total["killed"] + len(total["unexplained"])
+    total["score"] = 100.0 * total["killed"] / scored if scored else None
+    total["score_non_equivalent"] = (
+        100.0 * total["killed"] / non_equivalent if non_equivalent else None
+    )
+    return [*rows, total]
+
+
+def standing_table(rows: list[dict]) -> str:
+    """``standing``'s rows as a markdown table, then each unexplained survivor."""
+
+    def percent(value: float | None) -> str:
+        return "" if value is None else f"{value:.1f} %"
+
+    lines = [
+        "| module | mutants | pending | run | killed | survived | equivalent "
+        "| unexplained | score (of run) | score (of the non-equivalent) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        name = r["module"].removeprefix("suav_sitl/")
+        cells = [name, r["mutants"], r["pending"], r["run"], r["killed"], r["survived"]]
+        cells += [r["equivalent"], len(r["unexplained"])]
+        cells += [percent(r["score"]), percent(r["score_non_equivalent"])]
+        lines.append("| " + " | ".join(map(str, cells)) + " |")
+    for r in rows[:-1]:
+        for line, operator in r["unexplained"]:
+            lines.append(f"- unexplained: {r['module']}:{line} {operator}")
+    return "\n".join(lines)
 
 
 def source_sha256(source: bytes) -> str:
@@ -605,12 +721,16 @@ def main() -> None:
     parser.add_argument("--list", action="store_true", help="the modules in scope and tests")
     parser.add_argument("--minutes", type=float, help="stop after this long; run again to go on")
     parser.add_argument("--count", action="store_true", help="mutants and equivalents per module")
+    parser.add_argument("--summary", action="store_true", help="the committed results' scores")
     parser.add_argument("--fresh", action="store_true", help="start the module's session anew")
     parser.add_argument("--recheck", action="store_true", help="run the survivors again first")
     parser.add_argument("--run-tests", metavar="MODULE", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.run_tests:
         sys.exit(run_tests(args.run_tests))
+    if args.summary:
+        print(standing_table(standing()))
+        return
     if args.count:
         for module in [args.module] if args.module else MODULE_TESTS:
             print(module, *count_mutants(module))
