@@ -177,8 +177,9 @@ MODULE_TESTS: dict[str, list[str]] = {
     ],
     **{
         f"suav_sitl/optim/{name}.py": _OPT
-        for name in ("__init__", "_common", "de", "functions", "gsa", "gwo", "iwoa", "pso", "woa")
+        for name in ("__init__", "_common", "de", "functions", "gwo", "iwoa", "pso", "woa")
     },
+    "suav_sitl/optim/gsa.py": [*_OPT, "tests/test_optim_gsa.py"],
 }
 
 _SIBLINGS = {

@@ -1,0 +1,111 @@
+"""GSA's edges that mutation testing found untested (tools/results/mutation.md): the masses
+of eqs. 15-16 as printed, with infinite fitness and a single agent; Kbest never below one
+agent; the pull of eqs. 9-10 against a sum written out by hand, whatever G M_j is; and the
+unit space, an affine map of the agents onto the bounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from suav_sitl.optim import minimize
+from suav_sitl.optim.gsa import _pull, kbest, masses, rank_masses
+
+
+def test_fitness_masses_are_eq_15_normalised_by_eq_16():
+    f = np.array([1.0, 2.0, 4.0, 3.0])
+    m = (f - 4.0) / (1.0 - 4.0)  # (fit - worst) / (best - worst)
+    np.testing.assert_allclose(masses(f), m / m.sum(), rtol=0, atol=1e-15)
+
+
+def test_infeasible_agents_weigh_nothing_and_the_rest_keep_eq_15():
+    f = np.array([np.inf, 1.0, 3.0, 2.0, np.inf])
+    np.testing.assert_allclose(masses(f), [0.0, 2 / 3, 0.0, 1 / 3, 0.0], rtol=0, atol=1e-15)
+
+
+def test_agents_at_minus_infinity_carry_all_the_mass():
+    f = np.array([np.inf, -np.inf, 1.0, -np.inf, 2.0])
+    np.testing.assert_array_equal(masses(f), [0.0, 0.5, 0.0, 0.5, 0.0])
+
+
+@pytest.mark.parametrize("f", [[np.inf, np.inf, np.inf], [5.0, 5.0, 5.0], [np.nan, np.inf, 7.0]])
+def test_agents_weigh_the_same_when_no_fitness_ranks_them(f):
+    """No finite fitness, or all equal: equal masses. A NaN is not finite: it weighs nothing,
+    like +inf, beside the one finite agent."""
+    m = masses(np.array(f))
+    assert m.sum() == pytest.approx(1.0, abs=1e-15)
+    if np.isnan(f[0]):
+        np.testing.assert_array_equal(m, [0.0, 0.0, 1.0])
+    else:
+        np.testing.assert_allclose(m, np.full(3, 1 / 3), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("weigh", [masses, rank_masses])
+def test_a_lone_agent_has_the_whole_mass(weigh):
+    np.testing.assert_array_equal(weigh(np.array([3.0])), [1.0])
+
+
+@pytest.mark.parametrize(("n", "final"), [(20, 0.02), (100, 0.001), (5, 0.0)])
+def test_at_least_one_agent_attracts_at_the_last_update(n, final):
+    """Kbest falls linearly from N toward final N; where final N rounds to none, one agent
+    still attracts (the text at eq. 21 ends with one)."""
+    max_iter = 10
+    counts = [kbest(t, max_iter, n, final) for t in range(max_iter)]
+    assert counts[-1] == 1
+    assert all(a >= b for a, b in zip(counts, counts[1:], strict=False))
+    assert counts[0] == round(n * (final + 0.9 * (1.0 - final)))
+
+
+def _pull_by_hand(X, order, GM, bits):
+    """Eqs. 9-10 summed pair by pair: sum_j rand_ij^d GM_j (x_j^d - x_i^d) / (R_ij + eps)."""
+    eps = np.finfo(float).eps
+    a = np.zeros_like(X)
+    for i in range(len(X)):
+        for jj, j in enumerate(order):
+            diff = X[j] - X[i]
+            distance = float(np.sqrt(diff @ diff))
+            a[i] += (bits[i, jj] / 65536.0) * GM[jj] * diff / (distance + eps)
+    return a
+
+
+@pytest.mark.parametrize("GM", [[1.0, 1.0, 1.0], [2.0, 0.0, 0.5], [0.25, 1.0, 3.0]])
+def test_the_pull_is_eqs_9_10_for_any_g_times_mass(GM):
+    """The masses' products G M_j may be exactly 1 (G = 3 and M = 1/3 each, say): the pull
+    then counts them as any other weight; only a zero weight pulls nothing."""
+    rng = np.random.default_rng(7)
+    X = rng.uniform(-5.0, 5.0, size=(6, 4))
+    X[5] = X[0]  # two agents in the same place pull each other with no force
+    order = np.array([2, 0, 5])
+    bits = rng.integers(0, 65536, size=(6, 3, 4)).astype(np.uint16)
+    GM = np.array(GM)
+    expected = _pull_by_hand(X, order, GM, bits)
+    np.testing.assert_allclose(_pull(X, order, GM, bits), expected, rtol=1e-12, atol=1e-15)
+    assert np.abs(expected).min(axis=1)[1] > 0.0  # agent 1 is pulled by all three
+
+
+class Recorder:
+    """An objective that records each population it is given (a sphere around ``centre``)."""
+
+    def __init__(self, centre: np.ndarray):
+        self.centre = centre
+        self.populations: list[np.ndarray] = []
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        self.populations.append(X.copy())
+        return np.sum((X - self.centre) ** 2, axis=1)
+
+
+def test_the_unit_space_maps_the_agents_affinely_onto_the_bounds():
+    """``space="unit"`` moves the agents in [0, 1]^dim and evaluates lo + x (hi - lo): its
+    first population is that of a run on the unit box itself, mapped onto the bounds."""
+    lo, hi = np.array([100.0, -50.0, 0.0]), np.array([200.0, 50.0, 1.0])
+    on_bounds = Recorder(np.array([180.0, 20.0, 0.3]))
+    on_unit = Recorder(np.zeros(3))
+    minimize(on_bounds, list(zip(lo, hi, strict=True)), "gsa", 10, 3, seed=4, space="unit", G0=1.0)
+    minimize(on_unit, [(0.0, 1.0)] * 3, "gsa", 10, 0, seed=4)
+    np.testing.assert_allclose(
+        on_bounds.populations[0], lo + on_unit.populations[0] * (hi - lo), rtol=1e-15
+    )
+    for points in on_bounds.populations:
+        assert np.all((points >= lo) & (points <= hi))
+    assert np.ptp(on_bounds.populations[-1], axis=0).min() > 0.0  # not all at one corner
