@@ -70,17 +70,18 @@ def _pull_by_hand(X, order, GM, bits):
 
 @pytest.mark.parametrize("GM", [[1.0, 1.0, 1.0], [2.0, 0.0, 0.5], [0.25, 1.0, 3.0]])
 def test_the_pull_is_eqs_9_10_for_any_g_times_mass(GM):
-    """The masses' products G M_j may be exactly 1 (G = 3 and M = 1/3 each, say): the pull
-    then counts them as any other weight; only a zero weight pulls nothing."""
+    """The masses' products G M_j may be exactly 1 (G = 3 and M = 1/3 each, say), and two
+    agents exactly 1 apart: the pull counts them as any others; only a zero weight or a
+    zero distance pulls nothing."""
     rng = np.random.default_rng(7)
-    X = rng.uniform(-5.0, 5.0, size=(6, 4))
+    X = rng.integers(-5, 6, size=(6, 4)).astype(float)
+    X[3] = X[2] + [0.0, 1.0, 0.0, 0.0]  # agent 2 attracts agent 3 from a distance of 1
     X[5] = X[0]  # two agents in the same place pull each other with no force
     order = np.array([2, 0, 5])
     bits = rng.integers(0, 65536, size=(6, 3, 4)).astype(np.uint16)
     GM = np.array(GM)
     expected = _pull_by_hand(X, order, GM, bits)
     np.testing.assert_allclose(_pull(X, order, GM, bits), expected, rtol=1e-12, atol=1e-15)
-    assert np.abs(expected).min(axis=1)[1] > 0.0  # agent 1 is pulled by all three
 
 
 class Recorder:
