@@ -45,6 +45,12 @@ def test_a_lone_agent_has_the_whole_mass(weigh):
     np.testing.assert_array_equal(weigh(np.array([3.0])), [1.0])
 
 
+@pytest.mark.parametrize("weigh", [masses, rank_masses])
+def test_of_two_agents_the_better_has_the_whole_mass(weigh):
+    """Two agents: the worst weighs nothing (eq. 15, and rank N - 1 of N), the best all."""
+    np.testing.assert_array_equal(weigh(np.array([2.0, 1.0])), [0.0, 1.0])
+
+
 @pytest.mark.parametrize(("n", "final"), [(20, 0.02), (100, 0.001), (5, 0.0)])
 def test_at_least_one_agent_attracts_at_the_last_update(n, final):
     """Kbest falls linearly from N toward final N; where final N rounds to none, one agent
