@@ -2,11 +2,14 @@
 
 Mutation testing (tools/results/mutation.md) found these untested: the report names the
 first step a check fails at, counts the steps in shadow, catches a wrong caster on its own,
-and the path of a two-record log is tested between its two records too.
+and the path of a two-record log is tested between its two records too; then the bounds
+themselves (a bank at its slack, a point on a roof, the energy slack of a big store) and
+the ties (the first of equal Gammas, the first listed of overlapping footprints).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from types import SimpleNamespace
 
@@ -19,6 +22,8 @@ from suav_sitl.record.replay_checks import (
     PATH_SPACING,
     REL_TOL,
     REPLAY_FIELDS,
+    check_bank_within_limit,
+    check_energy_integral,
     check_no_building_entered,
     first_footprint_entered,
     lowest_gamma,
@@ -217,3 +222,135 @@ def test_a_path_that_touches_a_building_enters_it(fresh):  # noqa: F811
     city = fresh["scenario"].with_changes(buildings=(box,), footprints=())
     result = check_no_building_entered(SimpleNamespace(samples=samples, scenario=city))
     assert not result.passed and "min Gamma 1 (box, step 0" in result.detail
+
+
+def test_the_energy_slack_grows_with_the_stored_energy(fresh):  # noqa: F811
+    """A step of a 1 MJ store may be off by ABS_TOL + REL_TOL |E(k+1)|, a thousand times
+    ABS_TOL: half of that passes, twice that fails."""
+    store = 1.0e6  # [J]
+    aircraft = dataclasses.replace(
+        fresh["scenario"].aircraft, initial_energy=fresh["scenario"].aircraft.initial_energy + store
+    )
+    scenario = fresh["scenario"].with_changes(aircraft=aircraft)
+    k = len(fresh["log"].samples["t"]) // 2
+    for factor, passed in ((0.5, True), (2.0, False)):
+        samples = _copy(fresh)
+        samples["energy"] += store
+        slack = ABS_TOL + REL_TOL * abs(samples["energy"][k + 1])
+        assert slack > 500 * ABS_TOL  # the relative part is what matters
+        samples["energy"][k + 1 :] += factor * slack
+        log = SimpleNamespace(samples=samples, scenario=scenario)
+        assert check_energy_integral(log).passed is passed
+
+
+@pytest.mark.parametrize("block", [1, 2, 3, 4096])
+def test_the_lowest_gamma_is_the_first_point_at_it_whatever_the_block(fresh, block):  # noqa: F811
+    """A path that comes back to its closest point: the first visit is reported, however the
+    points are split into blocks."""
+    building = fresh["scenario"].buildings[0]
+    points = np.tile(np.asarray(building.center) + [1e4, 1e4, 0.0], (5, 1))
+    points[[1, 3]] = np.asarray(building.center) + [0.0, 0.0, 1.0]
+    low, index, found = lowest_gamma(points, [building], block=block)
+    assert low < 1.0 and index == 1 and found is building
+
+
+def test_a_path_beyond_the_reach_of_gamma_passes_named_at_its_first_record(fresh):  # noqa: F811
+    """A boxy superquadric (exponents 100) 50 half-axes away: Gamma overflows to inf at every
+    point, which is outside; the report names the first record."""
+    box = Building("box", "superquadric", (0.0, 0.0, 50.0), (20.0, 20.0, 50.0), (100.0,) * 3, 0.0)
+    samples = {"t": np.array([0.0, 0.1]), "x": np.array([1000.0, 1010.0])}
+    samples |= {"y": np.zeros(2), "z": np.full(2, 150.0)}
+    city = fresh["scenario"].with_changes(buildings=(box,), footprints=())
+    result = check_no_building_entered(SimpleNamespace(samples=samples, scenario=city))
+    assert result.passed
+    assert result.detail == "min Gamma inf (box, step 0 (t = 0.000 s)): outside every building"
+
+
+def test_a_path_clear_of_a_city_of_footprints_only_passes(fresh):  # noqa: F811
+    samples = fresh["log"].samples
+    far = max(np.max(np.abs(samples["x"])), np.max(np.abs(samples["y"]))) + 100.0
+    hut = Footprint("hut", ((far, far), (far + 2, far), (far + 2, far + 2), (far, far + 2)), 400.0)
+    city = fresh["scenario"].with_changes(buildings=(), footprints=(hut,))
+    result = check_no_building_entered(SimpleNamespace(samples=samples, scenario=city))
+    assert (result.passed, result.detail) == (True, "outside the 1 obstacle footprints")
+
+
+def test_a_point_on_a_footprints_roof_is_not_inside_it():
+    on_roof = np.array([[105.0, 5.0, HUT.height]])
+    assert first_footprint_entered(on_roof, [HUT]) is None
+    below = np.array([[105.0, 5.0, np.nextafter(HUT.height, 0.0)]])
+    assert first_footprint_entered(below, [HUT]) == (HUT, 0)
+
+
+def test_a_point_in_two_footprints_is_reported_in_the_first_listed():
+    overlap = Footprint("overlap", ((105.0, 5.0), (115.0, 5.0), (115.0, 15.0), (105.0, 15.0)), 30.0)
+    path = np.array([[50.0, 50.0, 10.0], [107.0, 7.0, 10.0]])
+    assert first_footprint_entered(path, [HUT, overlap]) == (HUT, 1)
+    assert first_footprint_entered(path, [overlap, HUT]) == (overlap, 1)
+
+
+@pytest.mark.parametrize("beyond, passed", [(False, True), (True, False)])
+def test_the_flown_bank_may_pass_the_limit_by_its_slack_only(fresh, tmp_path, beyond, passed):  # noqa: F811
+    """|bank| <= phi_max + 1e-12 rad (rounding): at that bound it passes, one ulp beyond it
+    fails (the logged attitude rolls the same, well within its own slack)."""
+    samples = _copy(fresh)
+    bound = fresh["scenario"].aircraft.max_bank + 1e-12
+    samples["bank"][len(samples["t"]) // 3] = np.nextafter(bound, np.inf) if beyond else bound
+    assert _check(_rewrite(fresh, tmp_path, samples), "bank_within_limit").passed is passed
+
+
+@pytest.mark.parametrize("beyond, passed", [(False, True), (True, False)])
+def test_the_logged_roll_may_pass_the_limit_by_its_slack_only(fresh, beyond, passed):  # noqa: F811
+    """The attitude's roll (recovered from a quaternion) may pass phi_max by 1e-9 rad: at that
+    bound it passes, one ulp beyond it fails; the flown bank is within the limit."""
+    log = fresh["log"]
+    roll = np.array(log.attitude["bank"], copy=True)
+    bound = fresh["scenario"].aircraft.max_bank + 1e-9
+    roll[len(log.samples["t"]) // 3] = -(np.nextafter(bound, np.inf) if beyond else bound)
+    rolled = SimpleNamespace(samples=log.samples, scenario=log.scenario, attitude={"bank": roll})
+    assert check_bank_within_limit(rolled).passed is passed
+
+
+def test_the_replay_failure_names_the_first_step_beyond_the_tolerance(fresh, tmp_path):  # noqa: F811
+    """A difference within the tolerance early on, two beyond it later: the first of those two
+    is the step reported."""
+    samples = _copy(fresh)
+    n = len(samples["t"])
+    within, first, later = 10, n // 3, 2 * n // 3
+    samples["beam"][within] += 0.5 * (ABS_TOL + REL_TOL * abs(samples["beam"][within]))
+    samples["beam"][[first, later]] += 1.0  # [W/m^2]
+    result = _check(_rewrite(fresh, tmp_path, samples), "replay")
+    assert not result.passed
+    assert result.detail.startswith(f"beam differ; first: beam at step {first} (")
+
+
+def test_shadow_flags_cleared_in_a_shadow_are_reported_at_the_first(fresh, tmp_path):  # noqa: F811
+    """The report gives the first wrong flag, and the recomputed flag and caster there: in
+    the shadow of building 0, which is a caster like any other."""
+    samples = _copy(fresh)
+    shaded = np.flatnonzero(samples["shadow_caster"] == 0)
+    first, later = shaded[0], shaded[-1]
+    samples["shadow"][[first, later]] = False  # the casters are left as they were
+    result = _check(_rewrite(fresh, tmp_path, samples), "shadow_flag")
+    assert not result.passed
+    assert result.detail.startswith("2 flags and 0 casters disagree")
+    assert _first_step(result.detail) == first
+    assert result.detail.endswith("logged False/0, recomputed True/0")
+
+
+def test_a_completed_run_is_told_from_an_older_log_without_a_status(fresh):  # noqa: F811
+    log = fresh["log"]
+    assert _check(log, "run_completed").detail == "completed"
+    older = dataclasses.replace(
+        log, metadata={key: value for key, value in log.metadata.items() if key != "status"}
+    )
+    result = _check(older, "run_completed")
+    assert (result.passed, result.detail) == (
+        True,
+        "the file is whole (an older log, without a status)",
+    )
+
+
+def test_unknown_check_names_are_refused_naming_the_first(fresh):  # noqa: F811
+    with pytest.raises(KeyError, match="unknown check 'no_such_check'; use one of run_completed"):
+        run_checks(fresh["log"], ["replay", "no_such_check", "nor_this_one"])
