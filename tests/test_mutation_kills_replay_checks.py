@@ -255,12 +255,13 @@ def test_the_lowest_gamma_is_the_first_point_at_it_whatever_the_block(fresh, blo
 
 
 def test_a_path_beyond_the_reach_of_gamma_passes_named_at_its_first_record(fresh):  # noqa: F811
-    """A boxy superquadric (exponents 100) 50 half-axes away: Gamma overflows to inf at every
-    point, which is outside; the report names the first record."""
+    """Boxy superquadrics (exponents 100) 50 half-axes away: Gamma overflows to inf at every
+    point, which is outside; the report names the first record and the first building."""
     box = Building("box", "superquadric", (0.0, 0.0, 50.0), (20.0, 20.0, 50.0), (100.0,) * 3, 0.0)
+    tower = dataclasses.replace(box, name="tower", center=(0.0, 50.0, 50.0))
     samples = {"t": np.array([0.0, 0.1]), "x": np.array([1000.0, 1010.0])}
     samples |= {"y": np.zeros(2), "z": np.full(2, 150.0)}
-    city = fresh["scenario"].with_changes(buildings=(box,), footprints=())
+    city = fresh["scenario"].with_changes(buildings=(box, tower), footprints=())
     result = check_no_building_entered(SimpleNamespace(samples=samples, scenario=city))
     assert result.passed
     assert result.detail == "min Gamma inf (box, step 0 (t = 0.000 s)): outside every building"
@@ -354,3 +355,104 @@ def test_a_completed_run_is_told_from_an_older_log_without_a_status(fresh):  # n
 def test_unknown_check_names_are_refused_naming_the_first(fresh):  # noqa: F811
     with pytest.raises(KeyError, match="unknown check 'no_such_check'; use one of run_completed"):
         run_checks(fresh["log"], ["replay", "no_such_check", "nor_this_one"])
+
+
+def _at_its_own_slack() -> float:
+    """The value s with s = ABS_TOL + REL_TOL s exactly: off by s from 0, a value is at its
+    slack to the last bit [same units]."""
+    value = ABS_TOL
+    for _ in range(5):
+        value = ABS_TOL + REL_TOL * value
+    assert value == ABS_TOL + REL_TOL * abs(value)
+    return value
+
+
+def _empty_at_departure(fresh):  # noqa: F811
+    aircraft = dataclasses.replace(fresh["scenario"].aircraft, initial_energy=0.0)
+    return fresh["scenario"].with_changes(aircraft=aircraft)
+
+
+@pytest.mark.parametrize("beyond, passed", [(False, True), (True, False)])
+def test_a_store_empty_at_departure_may_be_logged_off_by_abs_tol_only(fresh, beyond, passed):  # noqa: F811
+    samples = _copy(fresh)
+    samples["energy"] -= samples["energy"][0]  # E(0) = 0 exactly, the steps as they were
+    samples["energy"] += np.nextafter(ABS_TOL, 1.0) if beyond else ABS_TOL
+    log = SimpleNamespace(samples=samples, scenario=_empty_at_departure(fresh))
+    assert check_energy_integral(log).passed is passed
+
+
+@pytest.mark.parametrize("beyond, passed", [(False, True), (True, False)])
+def test_a_step_may_be_off_by_exactly_its_slack_only(fresh, beyond, passed):  # noqa: F811
+    """An empty store, the power in balance: E(1) may be its slack above E(0), not more."""
+    slack = _at_its_own_slack()
+    samples = {"t": np.array([0.0, fresh["scenario"].flight.dt]), "p_in": np.full(2, 50.0)}
+    samples |= {"p_out": np.full(2, 50.0)}
+    samples["energy"] = np.array([0.0, np.nextafter(slack, 1.0) if beyond else slack])
+    log = SimpleNamespace(samples=samples, scenario=_empty_at_departure(fresh))
+    assert check_energy_integral(log).passed is passed
+
+
+def test_a_log_starting_within_its_time_slack_is_held_to_the_initial_storage(fresh, tmp_path):  # noqa: F811
+    """The first record 2 ns (TIME_TOL, whole nanoseconds) after departure is at t = 0."""
+    samples = _copy(fresh)
+    samples["t"] += 2e-9
+    samples["energy"] += 2.0  # every step still adds up; only the start is off
+    log = _rewrite(fresh, tmp_path, samples)
+    assert log.samples["t"][0] == 2e-9
+    result = _check(log, "energy_integral")
+    assert not result.passed and result.detail.startswith("E_total(0) = ")
+
+
+@pytest.mark.parametrize("beyond, passed", [(False, True), (True, False)])
+def test_the_stored_energy_may_dip_abs_tol_below_zero_only(fresh, tmp_path, beyond, passed):  # noqa: F811
+    samples = _copy(fresh)
+    samples["energy"] = np.abs(samples["energy"]) + 1.0
+    samples["energy"][len(samples["t"]) // 2] = -np.nextafter(ABS_TOL, 1.0) if beyond else -ABS_TOL
+    assert _check(_rewrite(fresh, tmp_path, samples), "energy_non_negative").passed is passed
+
+
+def test_a_replay_difference_of_exactly_its_tolerance_passes(fresh, tmp_path):  # noqa: F811
+    """Where no beam reaches the aircraft (replayed 0 W/m^2 exactly), a logged beam at its
+    tolerance passes; one beyond it, later, is the first failure."""
+    samples = _copy(fresh)
+    dark = np.flatnonzero(samples["beam"] == 0.0)
+    samples["beam"][dark[0]] = _at_its_own_slack()
+    assert _check(_rewrite(fresh, tmp_path, samples), "replay").passed
+    samples["beam"][dark[0] + 2] += 1.0
+    result = _check(_rewrite(fresh, tmp_path, samples), "replay")
+    assert result.detail.startswith(f"beam differ; first: beam at step {dark[0] + 2} (")
+
+
+def test_an_exact_replay_reports_a_largest_difference_of_0_in_x(fresh):  # noqa: F811
+    """The lockstep log is reproduced bit for bit; of the fields tied at 0, the first (x)."""
+    assert _check(fresh["log"], "replay").detail.endswith("largest difference 0 (x)")
+
+
+def test_the_replay_failure_names_the_field_that_diverges_first(fresh, tmp_path):  # noqa: F811
+    """x breaks early, beam (whose name sorts first) late: x at its step is reported."""
+    samples = _copy(fresh)
+    n = len(samples["t"])
+    samples["x"][n // 3] += 1.0  # [m]
+    samples["beam"][2 * n // 3] += 1.0  # [W/m^2]
+    result = _check(_rewrite(fresh, tmp_path, samples), "replay")
+    assert result.detail.startswith(f"x, beam differ; first: x at step {n // 3} (")
+
+
+def test_a_path_close_outside_a_building_passes(fresh):  # noqa: F811
+    """22 m from the centre of a rounded box of half-axes 20 m: Gamma = 1.1^4, outside."""
+    box = Building("box", "superquadric", (100.0, 0.0, 50.0), (20.0, 20.0, 50.0), (2.0,) * 3, 0.0)
+    samples = {"t": np.array([0.0, 0.1]), "x": np.array([122.0, 142.0])}
+    samples |= {"y": np.zeros(2), "z": np.full(2, 50.0)}
+    city = fresh["scenario"].with_changes(buildings=(box,), footprints=())
+    result = check_no_building_entered(SimpleNamespace(samples=samples, scenario=city))
+    assert result.passed
+    assert result.detail == "min Gamma 1.464 (box, step 0 (t = 0.000 s)): outside every building"
+
+
+def test_a_check_result_cannot_be_altered():
+    (result,) = run_checks(
+        SimpleNamespace(aborted=True, abort_reason="lost link"), ["run_completed"]
+    )
+    assert (result.passed, result.detail) == (False, "aborted: lost link")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.passed = True
