@@ -83,9 +83,9 @@ def _step_kinds(t: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
     A log flown in real time over a lossy link can miss a record; the checks that follow the
     flight step by step cannot see through a gap and restart after it, and say so.
     """
-    spacing = np.diff(t)
-    regular = np.abs(spacing - dt) <= TIME_TOL
-    gap = spacing > dt + TIME_TOL
+    late = np.diff(t) - dt  # one difference for all three kinds, so that they never overlap
+    regular = np.abs(late) <= TIME_TOL
+    gap = late > TIME_TOL
     stuck = ~regular & ~gap
     return regular, gap, stuck
 
@@ -110,7 +110,7 @@ def path_samples(points: np.ndarray, spacing: float = PATH_SPACING) -> np.ndarra
     """
     if len(points) < 2:
         return np.column_stack([points, np.arange(len(points), dtype=float)])
-    lengths = np.linalg.norm(np.diff(points[:, :2], axis=0), axis=1)
+    lengths = np.linalg.norm(np.diff(points[:, :3], axis=0), axis=1)
     pieces = np.maximum(np.ceil(lengths / spacing), 1).astype(int)
     step = np.repeat(np.arange(len(pieces)), pieces)
     fraction = np.arange(len(step)) - np.repeat(np.cumsum(pieces) - pieces, pieces)
@@ -277,11 +277,12 @@ def check_energy_integral(log: FlightLog) -> CheckResult:
     slack = ABS_TOL + REL_TOL * np.abs(energy[1:])
     problems = []
     initial = scenario.aircraft.initial_energy
-    if abs(t[0]) <= TIME_TOL and abs(energy[0] - initial) > ABS_TOL:
+    # Comparisons are written so that a NaN fails them: a corrupt value is never "close".
+    if abs(t[0]) <= TIME_TOL and not abs(energy[0] - initial) <= ABS_TOL:
         problems.append(f"E_total(0) = {energy[0]:.6f} J, not the initial {initial:g} J")
     if np.any(stuck):
         problems.append(f"time does not advance after {_at(t, int(np.flatnonzero(stuck)[0]))}")
-    bad = np.flatnonzero(regular & (np.abs(step_error) > slack))
+    bad = np.flatnonzero(regular & ~(np.abs(step_error) <= slack))
     if len(bad):
         k = int(bad[0])
         problems.append(
@@ -354,8 +355,9 @@ def check_replay(log: FlightLog) -> CheckResult:
         logged = np.asarray(samples[field], dtype=float)
         error = np.abs(replayed[field] - logged)
         ratio = error / (ABS_TOL + REL_TOL * np.abs(logged))
-        if np.any(ratio > 1):
-            failed.append((field, int(np.flatnonzero(ratio > 1)[0])))
+        beyond = ~(ratio <= 1)  # a NaN, logged or replayed, is beyond any tolerance
+        if np.any(beyond):
+            failed.append((field, int(np.flatnonzero(beyond)[0])))
         k = int(np.argmax(ratio))
         if ratio[k] > worst_ratio:
             worst_ratio, worst_field, worst_error = float(ratio[k]), field, float(error[k])
