@@ -438,10 +438,11 @@ def equivalent_reason(row: dict, entries: list[dict]) -> str | None:
     return None
 
 
-def module_standing(results: dict, entries: list[dict]) -> dict:
+def module_standing(results: dict, entries: list[dict], current: bool = True) -> dict:
     """One module's committed ``results`` against its listed equivalents: the counts, the
-    score of the mutants run and of the non-equivalent ones [%], and the survivors listed
-    as equivalent by none of ``entries`` (as (line, operator))."""
+    score of the mutants run and of the non-equivalent ones [%], the survivors listed as
+    equivalent by none of ``entries`` (as (line, operator)), and whether the results are of
+    the module's ``current`` source."""
     rows = results["mutants_run"]
     run = [r for r in rows if r["outcome"] != EQUIVALENT_ANNOTATION]
     dead = sum(r["outcome"] in ("killed", "timeout") for r in run)
@@ -460,6 +461,7 @@ def module_standing(results: dict, entries: list[dict]) -> dict:
         "unexplained": [(r["line"], r["operator"]) for r in unexplained],
         "score": 100.0 * dead / scored if scored else None,
         "score_non_equivalent": 100.0 * dead / non_equivalent if non_equivalent else None,
+        "current": current,
     }
 
 
@@ -470,10 +472,15 @@ def standing(results_dir: Path = RESULTS, equivalents: Path = EQUIVALENTS) -> li
     found = {}
     for path in results_dir.glob("*.json"):
         results = json.loads(path.read_text())
-        found[results["module"]] = module_standing(results, listed.get(results["module"], []))
+        module = results["module"]
+        source = ROOT / module
+        now = source_sha256(source.read_bytes()) if source.exists() else None
+        current = now is not None and now == recorded_sha256(results, path, module)
+        found[module] = module_standing(results, listed.get(module, []), current)
     order = [m for m in MODULE_TESTS if m in found] + sorted(set(found) - set(MODULE_TESTS))
     rows = [found[m] for m in order]
     total = {"module": "all", "unexplained": [u for r in rows for u in r["unexplained"]]}
+    total["current"] = all(r["current"] for r in rows)
     for key in ("mutants", "pending", "run", "killed", "survived", "equivalent"):
         total[key] = sum(r[key] for r in rows)
     scored = total["killed"] + total["survived"]
@@ -486,7 +493,9 @@ def standing(results_dir: Path = RESULTS, equivalents: Path = EQUIVALENTS) -> li
 
 
 def standing_table(rows: list[dict]) -> str:
-    """``standing``'s rows as a markdown table, then each unexplained survivor."""
+    """``standing``'s rows as a markdown table, then each unexplained survivor. A module
+    whose source has changed since its results were written is marked so: its mutants are
+    of the older source, and its next run starts anew."""
 
     def percent(value: float | None) -> str:
         return "" if value is None else f"{value:.1f} %"
@@ -498,6 +507,8 @@ def standing_table(rows: list[dict]) -> str:
     ]
     for r in rows:
         name = r["module"].removeprefix("suav_sitl/")
+        if not r["current"]:
+            name += " (some changed since)" if r["module"] == "all" else " (changed since)"
         cells = [name, r["mutants"], r["pending"], r["run"], r["killed"], r["survived"]]
         cells += [r["equivalent"], len(r["unexplained"])]
         cells += [percent(r["score"]), percent(r["score_non_equivalent"])]
