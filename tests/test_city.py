@@ -472,3 +472,23 @@ def test_the_written_scenario_is_readable_by_others(tmp_path):
     out = tmp_path / "city.toml"
     assert run_import(path, output=out) == 0
     assert out.stat().st_mode & 0o044  # not the temporary file's private 0600
+
+
+def test_no_point_on_the_east_edge_of_a_rings_box_is_inside_it():
+    """A ring's inside lies in x_min <= x < x_max (the even-odd rule's half-open box). The
+    crossing of a slanted edge can round past the edge's end, and a point at the east-most
+    vertex's x, one ulp above it, was then counted inside."""
+    from suav_sitl.city.geometry import points_in_ring
+
+    ring = np.array([[-1.783, 15.914], [4.467, -18.971], [-4.649, 22.118]])
+    assert not points_in_ring(np.array([[4.467, np.nextafter(-18.971, 0.0)]]), ring)[0]
+    assert points_in_ring(ring.mean(axis=0, keepdims=True), ring)[0]  # its centroid is inside
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        ring = np.round(rng.uniform(-50.0, 50.0, size=(int(rng.integers(3, 7)), 2)), 3)
+        east = int(np.argmax(ring[:, 0]))
+        x_max, y_east = ring[east]
+        ys = [np.nextafter(y_east, d) for d in (-np.inf, np.inf)]
+        ys += list(rng.uniform(ring[:, 1].min(), ring[:, 1].max(), size=8))
+        points = np.column_stack([np.full(len(ys), x_max), ys])
+        assert not points_in_ring(points, ring).any(), ring.tolist()

@@ -164,6 +164,9 @@ def points_in_ring(points: np.ndarray, ring: np.ndarray) -> np.ndarray:
     straddles = (y1 > y) != (y2 > y)
     with np.errstate(divide="ignore", invalid="ignore"):
         x_cross = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+    # A crossing lies on its edge: rounding must not put it past the edge's end, where a
+    # point beside the vertex, one ulp off in y, would be counted inside.
+    x_cross = np.clip(x_cross, np.minimum(x1, x2), np.maximum(x1, x2))
     return np.count_nonzero(straddles & (x < x_cross), axis=1) % 2 == 1
 
 
