@@ -386,3 +386,33 @@ def test_a_log_with_a_position_beyond_the_limits_is_one_line(tmp_path):
     for action in ("info", "check"):
         rc, err, trace = run_cli(["log", action, str(path)])
         assert not trace and rc == 2 and "step 5: y = 9e+156 m lies beyond" in err
+
+
+@pytest.mark.parametrize("name", ["beam", "bank_limit", "sun_azimuth", "turbulence_w"])
+def test_a_log_with_a_number_that_is_not_finite_is_one_line(tmp_path, name):
+    """A NaN compares false with every bound: the checks would take it for a value within
+    them (a NaN bank limit leaves the bank unclamped; a NaN sun finds no shadow). The reader
+    refuses it, in any field, as it refuses a position beyond the limits."""
+    from fuzz_cases import run_cli
+
+    from suav_sitl import dynamics
+    from suav_sitl.record import FlightRecorder
+    from suav_sitl.scenario import default_scenario
+
+    from suav_sitl.flight_record import record_at
+
+    scenario = default_scenario()
+    samples = dynamics.fly_banks(scenario, [0.1] * 20)
+    limits = [scenario.aircraft.max_bank] * len(samples["t"])
+    if name == "bank_limit":
+        limits[5] = float("nan")
+    else:
+        samples[name] = samples[name].copy()
+        samples[name][5] = float("nan")
+    path = tmp_path / "nan.mcap"
+    with FlightRecorder(path, scenario) as recorder:
+        for k, limit in enumerate(limits):
+            recorder.record_step(record_at(samples, k), 0.1, bank_limit=limit)
+    rc, err, trace = run_cli(["log", "check", str(path)])
+    assert not trace and rc == 2
+    assert f"step 5: {name} = nan is not a finite number (a damaged log)" in err

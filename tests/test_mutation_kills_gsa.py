@@ -28,16 +28,13 @@ def test_agents_at_minus_infinity_carry_all_the_mass():
     np.testing.assert_array_equal(masses(f), [0.0, 0.5, 0.0, 0.5, 0.0])
 
 
-@pytest.mark.parametrize("f", [[np.inf, np.inf, np.inf], [5.0, 5.0, 5.0], [np.nan, np.inf, 7.0]])
+@pytest.mark.parametrize("f", [[np.inf, np.inf, np.inf], [5.0, 5.0, 5.0]])
 def test_agents_weigh_the_same_when_no_fitness_ranks_them(f):
-    """No finite fitness, or all equal: equal masses. A NaN is not finite: it weighs nothing,
-    like +inf, beside the one finite agent."""
-    m = masses(np.array(f))
-    assert m.sum() == pytest.approx(1.0, abs=1e-15)
-    if np.isnan(f[0]):
-        np.testing.assert_array_equal(m, [0.0, 0.0, 1.0])
-    else:
-        np.testing.assert_allclose(m, np.full(3, 1 / 3), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(masses(np.array(f)), np.full(3, 1 / 3), rtol=0, atol=1e-15)
+
+
+def test_a_nan_fitness_weighs_nothing_like_an_infeasible_one():
+    np.testing.assert_array_equal(masses(np.array([np.nan, np.inf, 7.0])), [0.0, 0.0, 1.0])
 
 
 @pytest.mark.parametrize("weigh", [masses, rank_masses])

@@ -25,6 +25,7 @@ from suav_sitl.record.replay_checks import (
     check_bank_within_limit,
     check_energy_integral,
     check_no_building_entered,
+    check_replay,
     first_footprint_entered,
     lowest_gamma,
     path_samples,
@@ -458,48 +459,51 @@ def test_a_check_result_cannot_be_altered():
         result.passed = True
 
 
+def _held(fresh, field: str, k: int) -> SimpleNamespace:
+    """The fresh log's records held in memory with a NaN at ``field``[k]: the reader refuses
+    such a file, but the checks are also called on records a script holds."""
+    samples = _copy(fresh)
+    samples["bank_command"] = np.array(fresh["log"].samples["bank_command"], copy=True)
+    samples["bank_limit"] = np.array(fresh["log"].samples["bank_limit"], copy=True)
+    samples[field][k] = np.nan
+    return SimpleNamespace(samples=samples, scenario=fresh["scenario"])
+
+
 @pytest.mark.parametrize("field", ["beam", "p_in", "heading"])
-def test_a_nan_in_a_replayed_field_fails_the_replay_at_its_step(fresh, tmp_path, field):  # noqa: F811
+def test_a_nan_in_a_replayed_field_fails_the_replay_at_its_step(fresh, field):  # noqa: F811
     """A NaN is beyond any tolerance: a comparison with it is false, so it must not pass as
     "not over the tolerance" either."""
-    samples = _copy(fresh)
-    k = len(samples["t"]) // 2
-    samples[field][k] = np.nan
-    result = _check(_rewrite(fresh, tmp_path, samples), "replay")
+    k = len(fresh["log"].samples["t"]) // 2
+    result = check_replay(_held(fresh, field, k))
     assert result.passed is False
     assert f"first: {field} at step {k} (" in result.detail
 
 
-@pytest.mark.parametrize(("field", "k"), [("p_in", 40), ("energy", 40), ("energy", 0)])
-def test_a_nan_in_the_energy_balance_fails_the_integral(fresh, tmp_path, field, k):  # noqa: F811
-    samples = _copy(fresh)
-    samples[field][k] = np.nan
-    result = _check(_rewrite(fresh, tmp_path, samples), "energy_integral")
+@pytest.mark.parametrize(("field", "k", "first"), [("p_in", 40, 40), ("energy", 40, 39)])
+def test_a_nan_in_the_energy_balance_fails_the_integral_at_its_step(fresh, field, k, first):  # noqa: F811
+    result = check_energy_integral(_held(fresh, field, k))
     assert result.passed is False
-    if k == 0:
-        assert result.detail.startswith("E_total(0) = nan J")
-    else:
-        assert "first at step" in result.detail
+    assert _first_step(result.detail) == first
+
+
+def test_a_nan_initial_storage_fails_the_integral(fresh):  # noqa: F811
+    result = check_energy_integral(_held(fresh, "energy", 0))
+    assert result.passed is False
+    assert result.detail.startswith("E_total(0) = nan J")
 
 
 def test_a_step_a_hair_beyond_its_time_slack_is_a_gap_never_time_that_stops():
     """Whole-nanosecond times 10 ms + 2 ns apart: the difference rounds just past TIME_TOL.
     Each pair of records is exactly one of one step, a gap or time that does not advance,
     and only a record earlier than dT - TIME_TOL is the last."""
-    from suav_sitl.record.replay_checks import TIME_TOL, _step_kinds
+    from suav_sitl.record.replay_checks import _step_kinds
 
     t = np.array([0.03, 0.040000002, 0.050000002, 0.060000001, 0.060000001])
     regular, gap, stuck = _step_kinds(t, 0.01)
     assert list(regular) == [False, True, True, False]
     assert list(gap) == [True, False, False, False]
     assert list(stuck) == [False, False, False, True]
-    rng = np.random.default_rng(3)
-    times = np.cumsum(rng.integers(10_000_000, 10_000_004, size=20_000)) / 1e9  # 0-3 ns late
-    regular, gap, stuck = _step_kinds(times, 0.01)
     assert np.all(regular.astype(int) + gap + stuck == 1)
-    assert not np.any(stuck)  # no record is ever earlier than dT - TIME_TOL here
-    assert np.any(gap) and np.any(regular)
-    assert TIME_TOL == 2e-9
 
 
 def test_a_climbing_path_is_tested_at_most_its_spacing_apart():

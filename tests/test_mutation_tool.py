@@ -212,7 +212,7 @@ def test_a_listed_survivor_counts_as_equivalent_and_an_unlisted_one_does_not(
     results = {"module": "m.py", "mutants": 6, "pending": 1, "mutants_run": rows}
     standing = mutation.module_standing(results, entries)
     assert standing["run"] == 4 and standing["killed"] == 2 and standing["survived"] == 2
-    assert standing["equivalent"] == 2  # the listed survivor and the annotation
+    assert standing["listed"] == 1 and standing["annotation"] == 1 and standing["other"] == 0
     assert standing["unexplained"] == [(4, "D")]
     assert standing["score"] == pytest.approx(50.0)
     assert standing["score_non_equivalent"] == pytest.approx(200.0 / 3.0)
@@ -235,3 +235,38 @@ def test_every_listed_equivalent_is_a_survivor_of_the_committed_results() -> Non
             assert entry["why"].strip(), entry
             change = (entry["removed"], entry["added"])
             assert change in survivors.get(module, set()), (module, change)
+
+
+def test_the_summary_marks_changed_and_missing_sources_and_modules_without_results(
+    tmp_path: Path,
+) -> None:
+    results = tmp_path / "results"
+    results.mkdir()
+    source = (mutation.ROOT / "suav_sitl/optim/de.py").read_bytes()
+    rows = [{**_row("A", 0, 4, "killed"), "diff": ""}]
+    rows.append({**_row("B", 0, 5, "survived"), "diff": DIFF})
+    for stem, module, digest in [
+        ("optim.de", "suav_sitl/optim/de.py", mutation.source_sha256(source)),
+        ("optim.pso", "suav_sitl/optim/pso.py", "0" * 64),
+        ("gone", "suav_sitl/gone.py", "0" * 64),
+    ]:
+        record = {"module": module, "mutants": 2, "pending": 0, "source_sha256": digest}
+        (results / f"{stem}.json").write_text(json.dumps({**record, "mutants_run": rows}))
+    equivalents = tmp_path / "equivalents.toml"
+    equivalents.write_text("equivalent = []\n")
+    *modules, total = mutation.standing(results, equivalents)
+    assert [(r["module"], r["source"]) for r in modules] == [
+        ("suav_sitl/optim/de.py", "current"),
+        ("suav_sitl/optim/pso.py", "changed since"),
+        ("suav_sitl/gone.py", "missing"),  # not in scope: after those that are
+    ]
+    assert total["run"] == 6 and total["killed"] == 3 and len(total["unexplained"]) == 3
+    assert total["source"] == "some changed since"
+    assert "suav_sitl/optim/de.py" not in total["no_results"]
+    assert set(total["no_results"]) == set(mutation.MODULE_TESTS) - {
+        "suav_sitl/optim/de.py",
+        "suav_sitl/optim/pso.py",
+    }
+    table = mutation.standing_table([*modules, total])
+    assert "| optim/pso.py (changed since) | 2 | 0 | 2 | 1 | 1 | 0 | 1 | 0 | 50.0 % |" in table
+    assert "- no results yet: suav_sitl/cost.py" in table

@@ -438,84 +438,108 @@ def equivalent_reason(row: dict, entries: list[dict]) -> str | None:
     return None
 
 
-def module_standing(results: dict, entries: list[dict], current: bool = True) -> dict:
-    """One module's committed ``results`` against its listed equivalents: the counts, the
-    score of the mutants run and of the non-equivalent ones [%], the survivors listed as
-    equivalent by none of ``entries`` (as (line, operator)), and whether the results are of
-    the module's ``current`` source."""
+COUNTS = ("mutants", "pending", "run", "killed", "survived", "listed", "annotation", "other")
+
+
+def module_standing(results: dict, entries: list[dict], source: str = "current") -> dict:
+    """One module's committed ``results`` against its listed equivalents (``entries``).
+
+    Counts: ``run`` (the mutants run, annotations left out), ``killed`` (timeouts too),
+    ``survived``, ``listed`` (survivors listed as equivalent), ``annotation`` (not run,
+    equivalent) and ``other`` (run with another outcome, such as incompetent). Scores [%]:
+    of the mutants run that were killed or survived, and of those less the listed
+    survivors. ``unexplained``: the survivors not listed, as (line, operator). ``source``:
+    whether the results are of the module's source as it is (``"current"``, ``"changed
+    since"``, ``"missing"``)."""
     rows = results["mutants_run"]
     run = [r for r in rows if r["outcome"] != EQUIVALENT_ANNOTATION]
     dead = sum(r["outcome"] in ("killed", "timeout") for r in run)
     survivors = [r for r in run if r["outcome"] == "survived"]
     unexplained = [r for r in survivors if equivalent_reason(r, entries) is None]
-    scored = dead + len(survivors)
-    non_equivalent = dead + len(unexplained)
-    return {
+    standing = {
         "module": results["module"],
         "mutants": results["mutants"],
         "pending": results["pending"],
         "run": len(run),
         "killed": dead,
         "survived": len(survivors),
-        "equivalent": len(survivors) - len(unexplained) + len(rows) - len(run),
+        "listed": len(survivors) - len(unexplained),
+        "annotation": len(rows) - len(run),
+        "other": len(run) - dead - len(survivors),
         "unexplained": [(r["line"], r["operator"]) for r in unexplained],
-        "score": 100.0 * dead / scored if scored else None,
-        "score_non_equivalent": 100.0 * dead / non_equivalent if non_equivalent else None,
-        "current": current,
+        "source": source,
     }
+    return {**standing, **_scores(dead, len(survivors), len(unexplained))}
+
+
+def _scores(dead: int, survived: int, unexplained: int) -> dict:
+    def percent(part: int, whole: int) -> float | None:
+        return 100.0 * part / whole if whole else None
+
+    return {
+        "score": percent(dead, dead + survived),
+        "score_non_equivalent": percent(dead, dead + unexplained),
+    }
+
+
+def _source_state(results: dict, path: Path, module: str) -> str:
+    source = ROOT / module
+    if not source.exists():
+        return "missing"
+    now = source_sha256(source.read_bytes())
+    return "current" if now == recorded_sha256(results, path, module) else "changed since"
 
 
 def standing(results_dir: Path = RESULTS, equivalents: Path = EQUIVALENTS) -> list[dict]:
     """``module_standing`` of every module with committed results, in ``MODULE_TESTS``'
-    order, and the totals over them last (module ``"all"``)."""
+    order, and the totals over them last (module ``"all"``, with ``no_results``: the
+    modules in scope that have none yet)."""
     listed = load_equivalents(equivalents)
     found = {}
     for path in results_dir.glob("*.json"):
         results = json.loads(path.read_text())
         module = results["module"]
-        source = ROOT / module
-        now = source_sha256(source.read_bytes()) if source.exists() else None
-        current = now is not None and now == recorded_sha256(results, path, module)
-        found[module] = module_standing(results, listed.get(module, []), current)
+        state = _source_state(results, path, module)
+        found[module] = module_standing(results, listed.get(module, []), state)
     order = [m for m in MODULE_TESTS if m in found] + sorted(set(found) - set(MODULE_TESTS))
     rows = [found[m] for m in order]
-    total = {"module": "all", "unexplained": [u for r in rows for u in r["unexplained"]]}
-    total["current"] = all(r["current"] for r in rows)
-    for key in ("mutants", "pending", "run", "killed", "survived", "equivalent"):
-        total[key] = sum(r[key] for r in rows)
-    scored = total["killed"] + total["survived"]
-    non_equivalent = total["killed"] + len(total["unexplained"])
-    total["score"] = 100.0 * total["killed"] / scored if scored else None
-    total["score_non_equivalent"] = (
-        100.0 * total["killed"] / non_equivalent if non_equivalent else None
-    )
+    total = {key: sum(r[key] for r in rows) for key in COUNTS}
+    unexplained = [u for r in rows for u in r["unexplained"]]
+    changed = any(r["source"] != "current" for r in rows)
+    total |= {"module": "all", "unexplained": unexplained}
+    total["source"] = "some changed since" if changed else "current"
+    total["no_results"] = [m for m in MODULE_TESTS if m not in found]
+    total |= _scores(total["killed"], total["survived"], len(unexplained))
     return [*rows, total]
 
 
 def standing_table(rows: list[dict]) -> str:
-    """``standing``'s rows as a markdown table, then each unexplained survivor. A module
-    whose source has changed since its results were written is marked so: its mutants are
-    of the older source, and its next run starts anew."""
+    """``standing``'s rows as a markdown table, then each unexplained survivor and each
+    module in scope without results. A module whose source has changed since its results
+    were written is marked so: its mutants are of the older source, and its next run
+    starts anew."""
 
     def percent(value: float | None) -> str:
         return "" if value is None else f"{value:.1f} %"
 
     lines = [
-        "| module | mutants | pending | run | killed | survived | equivalent "
-        "| unexplained | score (of run) | score (of the non-equivalent) |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| module | mutants | pending | run | killed | survived | listed equivalent "
+        "| unexplained | in annotations | score (of run) | score (of the non-equivalent) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in rows:
         name = r["module"].removeprefix("suav_sitl/")
-        if not r["current"]:
-            name += " (some changed since)" if r["module"] == "all" else " (changed since)"
-        cells = [name, r["mutants"], r["pending"], r["run"], r["killed"], r["survived"]]
-        cells += [r["equivalent"], len(r["unexplained"])]
+        name += "" if r["source"] == "current" else f" ({r['source']})"
+        cells = [name, *(r[k] for k in ("mutants", "pending", "run", "killed", "survived"))]
+        cells += [r["listed"], len(r["unexplained"]), r["annotation"]]
         cells += [percent(r["score"]), percent(r["score_non_equivalent"])]
         lines.append("| " + " | ".join(map(str, cells)) + " |")
     for r in rows[:-1]:
+        if r["other"]:
+            lines.append(f"- {r['module']}: {r['other']} run with another outcome (incompetent)")
         for line, operator in r["unexplained"]:
             lines.append(f"- unexplained: {r['module']}:{line} {operator}")
+    lines += [f"- no results yet: {module}" for module in rows[-1]["no_results"]]
     return "\n".join(lines)
 
 

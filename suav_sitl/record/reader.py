@@ -233,6 +233,7 @@ class FlightLog:
         samples["bank_command"] = ch[TOPIC_CONTROL]["bank_command"]
         samples["bank_limit"] = ch[TOPIC_CONTROL]["bank_limit"]
         self._check_positions(samples)
+        self._check_finite(samples)
         return samples
 
     def _check_positions(self, samples: dict[str, np.ndarray]) -> None:
@@ -246,6 +247,20 @@ class FlightLog:
                 raise UserError(
                     f"{self.path}: step {k}: {name} = {float(samples[name][k])!r} m lies "
                     f"beyond +-{bound:g} m (a damaged log)"
+                )
+
+    def _check_finite(self, samples: dict[str, np.ndarray]) -> None:
+        """Refuse a logged number that is NaN or infinite: no flight logs one (a damaged
+        log), and a NaN compares false with every bound a check would hold it to."""
+        for name, values in samples.items():
+            if values.dtype.kind != "f":
+                continue
+            bad = np.flatnonzero(~np.isfinite(values))
+            if len(bad):
+                k = int(bad[0])
+                raise UserError(
+                    f"{self.path}: step {k}: {name} = {float(values[k])!r} is not a finite "
+                    "number (a damaged log)"
                 )
 
     def _check_aligned(self, channels=None) -> None:
