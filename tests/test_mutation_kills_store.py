@@ -215,3 +215,37 @@ def test_the_parquet_file_holds_the_table_s_columns_and_no_index(folder, tmp_pat
     run_sweep(_spec(folder), tmp_path, engine=CountingEngine(), progress=False)
     columns = pq.read_table(tmp_path / "results.parquet").column_names
     assert columns == list(read_results(tmp_path).columns)
+
+
+def test_every_file_but_the_csv_is_on_disk_before_it_replaces_the_old(
+    folder,  # noqa: F811
+    tmp_path,
+    monkeypatch,
+):
+    """A cell, the manifest and the spec are fsync'ed before their rename, so that a crash
+    of the machine cannot leave a cell file that names a result it never held; the CSV,
+    rewritten from the table at every merge, is not."""
+    import builtins
+    import os
+
+    from suav_sitl.sweep import store as store_module
+
+    opened, synced = {}, []
+    real_open, real_fsync = builtins.open, os.fsync
+
+    def tracking_open(path, mode="r", *args, **kwargs):
+        handle = real_open(path, mode, *args, **kwargs)
+        opened[handle.fileno()] = os.path.basename(path)
+        return handle
+
+    def spying_fsync(fd):
+        synced.append(opened[fd][1:].rsplit(".", 2)[0])  # ".name.pid.tmp" -> "name"
+        real_fsync(fd)
+
+    monkeypatch.setattr(store_module, "open", tracking_open, raising=False)
+    monkeypatch.setattr(store_module.os, "fsync", spying_fsync)
+    run_sweep(_spec(folder), tmp_path, engine=CountingEngine(), progress=False)
+    cells = {f"{key}.json" for key in ResultStore(tmp_path).done_keys()}
+    assert cells and cells <= set(synced)
+    assert {"manifest.json", "sweep.toml"} <= set(synced)
+    assert "results.csv" not in synced and (tmp_path / "results.csv").exists()
