@@ -5,6 +5,8 @@ unit space, an affine map of the agents onto the bounds."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -12,9 +14,12 @@ from suav_sitl.optim import minimize
 from suav_sitl.optim.gsa import _pull, kbest, masses, rank_masses
 
 
-def test_fitness_masses_are_eq_15_normalised_by_eq_16():
-    f = np.array([1.0, 2.0, 4.0, 3.0])
-    m = (f - 4.0) / (1.0 - 4.0)  # (fit - worst) / (best - worst)
+@pytest.mark.parametrize("f", [[1.0, 2.0, 4.0, 3.0], [-2.0, 1.0, 2.0], [-5.0, -7.0, -6.5]])
+def test_fitness_masses_are_eq_15_normalised_by_eq_16(f):
+    """Any signs: best + worst may be 0 (the second case), best - worst never is here."""
+    f = np.array(f)
+    best, worst = f.min(), f.max()
+    m = (f - worst) / (best - worst)
     np.testing.assert_allclose(masses(f), m / m.sum(), rtol=0, atol=1e-15)
 
 
@@ -39,7 +44,9 @@ def test_a_nan_fitness_weighs_nothing_like_an_infeasible_one():
 
 @pytest.mark.parametrize("weigh", [masses, rank_masses])
 def test_a_lone_agent_has_the_whole_mass(weigh):
-    np.testing.assert_array_equal(weigh(np.array([3.0])), [1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # and no 0/0 on the way
+        np.testing.assert_array_equal(weigh(np.array([3.0])), [1.0])
 
 
 @pytest.mark.parametrize("weigh", [masses, rank_masses])
@@ -79,6 +86,8 @@ def test_the_pull_is_eqs_9_10_for_any_g_times_mass(GM):
     rng = np.random.default_rng(7)
     X = rng.integers(-5, 6, size=(6, 4)).astype(float)
     X[3] = X[2] + [0.0, 1.0, 0.0, 0.0]  # agent 2 attracts agent 3 from a distance of 1
+    X[0, 0] = 0.0
+    X[4] = X[0] + [1e-17, 0.0, 0.0, 0.0]  # closer to agent 0 than eps: G M / (R + eps)
     X[5] = X[0]  # two agents in the same place pull each other with no force
     order = np.array([2, 0, 5])
     bits = rng.integers(0, 65536, size=(6, 3, 4)).astype(np.uint16)
@@ -113,3 +122,34 @@ def test_the_unit_space_maps_the_agents_affinely_onto_the_bounds():
     for points in on_bounds.populations:
         assert np.all((points >= lo) & (points <= hi))
     assert np.ptp(on_bounds.populations[-1], axis=0).min() > 0.0  # not all at one corner
+
+
+def test_gsa_runs_on_a_line_with_an_odd_population():
+    """The pull's random draws come four to a 64-bit word: N Kbest dim = 5 x 5 x 1 = 25
+    draws take seven words, not six."""
+    result = minimize(Recorder(np.array([0.3])), [(-1.0, 1.0)], "gsa", 5, 4, seed=1)
+    assert np.isfinite(result.fun) and abs(result.x[0]) <= 1.0
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_point_that_only_ties_the_best_does_not_replace_it(seed):
+    """On a flat objective every later point only ties the first best: GSA must fly exactly
+    as when every later point is worse, its gbest held at the first (the masses rank ties
+    in index order either way, and the draws do not depend on the fitness)."""
+
+    class Flat(Recorder):
+        def __init__(self, later: float):
+            super().__init__(np.zeros(3))
+            self.later = later
+
+        def __call__(self, X: np.ndarray) -> np.ndarray:
+            self.populations.append(X.copy())
+            return np.full(len(X), 0.0 if len(self.populations) == 1 else self.later)
+
+    flat, worse = Flat(0.0), Flat(1.0)
+    for objective in (flat, worse):
+        minimize(objective, [(-10.0, 10.0)] * 3, "gsa", 6, 5, seed=seed)
+    assert len(flat.populations) == len(worse.populations) == 6
+    for a, b in zip(flat.populations, worse.populations, strict=True):
+        assert np.array_equal(a, b)
+    assert not np.array_equal(flat.populations[-1], flat.populations[0])
