@@ -631,7 +631,8 @@ def _execute(work: Path, config: Path, module: str, deadline: float | None, rech
     """cosmic-ray's local distributor, one mutant at a time, stopping between two mutants
     once ``deadline`` (time.monotonic) has passed; the rest stay pending in the session.
     A mutant inside an annotation of ``module`` is marked skipped, as equivalent, unrun.
-    With ``recheck``, the survivors run again first, against the tests as they are now."""
+    With ``recheck``, the survivors run again first, against the tests as they are now
+    (those listed as equivalent last)."""
     from cosmic_ray.config import load_config
     from cosmic_ray.mutating import mutate_and_test
     from cosmic_ray.work_db import WorkDB, use_db
@@ -643,11 +644,15 @@ def _execute(work: Path, config: Path, module: str, deadline: float | None, rech
     os.chdir(work)  # the mutation specs and the test command are relative to the copy
     try:
         with use_db("session.sqlite", WorkDB.Mode.open) as db:
+            entries = load_equivalents().get(module, [])
             survivors = [
-                item
+                (equivalent_reason({"diff": "".join(result.diff or "")}, entries) is not None, item)
                 for item, result in db.completed_work_items
                 if recheck and result.test_outcome == TestOutcome.SURVIVED
             ]
+            # The survivors not listed as equivalent first: a recheck cut short by its
+            # budget has then tried the new tests on those that they were written for.
+            survivors = [item for _, item in sorted(survivors, key=lambda pair: pair[0])]
             for item in survivors + list(db.pending_work_items):  # random order: a sample
                 mutation = item.mutations[0]
                 if in_annotation(spans, mutation.start_pos, mutation.end_pos):
