@@ -1,0 +1,193 @@
+"""The edges of the building-shadow test that mutation testing found untested
+(tools/results/mutation.md).
+
+Each test holds shadow.py to a reference of its own: the footprint function sampled densely
+along the segment (a brute-force march), the outline's extreme points and the footprint of a
+building worked by hand, and the plain loop over every building for the ground grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from suav_sitl.buildings import as_arrays
+from suav_sitl.scenario import Building
+from suav_sitl.shadow import (
+    NO_SHADOW,
+    caster_of_point,
+    in_shadow,
+    ray_meets_footprint,
+    shadow_caster,
+    shadow_outline,
+)
+from suav_sitl.solar import SunPosition
+
+CUBOID = (3.0, 3.0, 3.0)
+CYLINDER = (1.0, 1.0, 3.0)
+SHAPES = ((3.0, 3.0), (1.0, 1.0), (1.6, 2.4), (1.25, 4.0), (2.0, 1.0))
+
+
+def sampled_footprint(px, py, ux, uy, s, x0, y0, a, b, d, e) -> np.ndarray:
+    """The footprint function ((x - x0)/a)^(2d) + ((y - y0)/b)^(2e) at P + s u, s an array."""
+    u = (px + s * ux - x0) / a
+    w = (py + s * uy - y0) / b
+    return (u * u) ** d + (w * w) ** e
+
+
+def random_segments(n: int, seed: int):
+    """Segments P + s u, s in [s0, s1], and superellipse footprints, as tuples of the
+    arguments of ``ray_meets_footprint``. s0 may be negative (the segment starts behind P) and
+    one direction in four is along an axis (u = +-x or +-y exactly)."""
+    rng = np.random.default_rng(seed)
+    axis_directions = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))
+    for k in range(n):
+        if k % 4 == 0:
+            ux, uy = axis_directions[(k // 4) % 4]
+        else:
+            angle = rng.uniform(-np.pi, np.pi)
+            ux, uy = np.cos(angle), np.sin(angle)
+        px, py = rng.uniform(-60.0, 60.0, 2)
+        s0 = rng.uniform(-80.0, 40.0)
+        s1 = s0 + rng.uniform(0.0, 120.0)
+        x0, y0 = rng.uniform(-30.0, 30.0, 2)
+        a, b = rng.uniform(2.0, 30.0, 2)
+        d, e = SHAPES[k % len(SHAPES)]
+        yield (px, py, ux, uy, s0, s1, x0, y0, a, b, d, e)
+
+
+def test_a_segment_meets_a_footprint_wherever_on_it_the_footprint_lies():
+    # Against a march of 20 000 samples: a sample inside with margin means the segment meets
+    # the footprint, all samples outside with margin means it does not. Segments may start
+    # behind P (s0 < 0) and run either way along an axis.
+    hits = misses = 0
+    for args in random_segments(3000, seed=181):
+        px, py, ux, uy, s0, s1, x0, y0, a, b, d, e = args
+        s = np.linspace(s0, s1, 20_001)
+        least = sampled_footprint(px, py, ux, uy, s, x0, y0, a, b, d, e).min()
+        got = ray_meets_footprint(*args)
+        if least <= 0.999:
+            assert got, args
+            hits += 1
+        elif least >= 1.001:
+            assert not got, args
+            misses += 1
+    assert hits > 300 and misses > 300
+
+
+def sun_vector(elevation_deg: float, north: float, east: float) -> tuple[float, float, float]:
+    """A unit vector toward the sun at this elevation, its horizontal part along (north, east)
+    (a unit vector given exactly, e.g. (0, 1) for due east)."""
+    el = np.radians(elevation_deg)
+    return (float(np.cos(el)) * north, float(np.cos(el)) * east, float(np.sin(el)))
+
+
+def test_a_ray_along_a_wall_touches_the_outline_at_one_point_and_is_in_shadow():
+    # A box, a cylinder and a superquadric, all with their centre, half-axes and the points
+    # below in whole metres. A ray parallel to the x axis on the line y = y0 + b (or y0 - b)
+    # meets the footprint in the single point (x0, y0 +- b), where F = 1: the outline belongs
+    # to the footprint, so the point is in shadow. One metre further out, and already one
+    # step of the floating-point grid out, the ray passes by: sunlit. The same along y.
+    for exponents in (CUBOID, CYLINDER, (1.6, 2.4, 2.0)):
+        building = Building("b", "superquadric", (10.0, -20.0, 40.0), (16.0, 8.0, 40.0), exponents)
+        g = as_arrays([building]).geometry
+        (x0, y0, _), (a, b, _) = building.center, building.axes
+        for north, east, wall, offset in (
+            (1.0, 0.0, "y", (-60.0, 0.0)),  # sun due north, the point south of the box
+            (-1.0, 0.0, "y", (60.0, 0.0)),  # due south
+            (0.0, 1.0, "x", (0.0, -50.0)),  # due east
+            (0.0, -1.0, "x", (0.0, 50.0)),  # due west
+        ):
+            sun = sun_vector(30.0, north, east)
+            for side in (-1.0, 1.0):
+                edge = (x0, y0 + side * b) if wall == "y" else (x0 + side * a, y0)
+                normal = (0.0, side) if wall == "y" else (side, 0.0)
+                for out, expected in ((0.0, 0), (1.0, NO_SHADOW), ("ulp", NO_SHADOW)):
+                    x, y = edge[0] + offset[0], edge[1] + offset[1]
+                    if out == "ulp":
+                        x = np.nextafter(x, x + normal[0]) if normal[0] else x
+                        y = np.nextafter(y, y + normal[1]) if normal[1] else y
+                    else:
+                        x, y = x + out * normal[0], y + out * normal[1]
+                    got = caster_of_point(x, y, 1.0, *sun, g)
+                    assert got == expected, (exponents, north, east, side, out)
+
+
+def test_a_sun_straight_overhead_shades_the_footprint_below_the_roof():
+    # Sun at the zenith, (0, 0, 1) exactly: the ray is vertical, so a point is shaded iff it
+    # lies inside a footprint and below that building's roof (the footprint worked by hand).
+    buildings = [
+        Building("box", "cuboid", (0.0, 0.0, 30.0), (20.0, 10.0, 30.0), CUBOID),
+        Building("tube", "cylinder", (50.0, 10.0, 20.0), (8.0, 8.0, 20.0), CYLINDER),
+        Building("quad", "superquadric", (-40.0, 40.0, 45.0), (12.0, 6.0, 15.0), (1.6, 2.4, 2.0)),
+    ]
+    g = as_arrays(buildings).geometry
+    rng = np.random.default_rng(182)
+    points = np.column_stack([rng.uniform(-70, 70, (3000, 2)), rng.uniform(0, 70, 3000)])
+    got = np.array([caster_of_point(x, y, z, 0.0, 0.0, 1.0, g) for x, y, z in points])
+    expected = np.full(len(points), NO_SHADOW)
+    margin = np.zeros(len(points), bool)
+    for k, bld in enumerate(buildings):
+        (x0, y0, z0), (a, b, c), (d, e, _) = bld.center, bld.axes, bld.exponents
+        f = abs((points[:, 0] - x0) / a) ** (2 * d) + abs((points[:, 1] - y0) / b) ** (2 * e)
+        below = points[:, 2] < z0 + c
+        expected[(f < 1) & below & (expected == NO_SHADOW)] = k
+        margin |= below & (abs(f - 1) < 1e-9)
+    np.testing.assert_array_equal(got[~margin], expected[~margin])
+    assert (expected >= 0).sum() > 100 and (expected == NO_SHADOW).sum() > 100
+    # Above a roof nothing is shaded, even over the footprint.
+    assert caster_of_point(0.0, 0.0, 60.0, 0.0, 0.0, 1.0, g) == NO_SHADOW
+    sun = SunPosition(np.radians(90.0), 0.0)  # the zenith through angles: cos(90 deg) ~ 6e-17
+    np.testing.assert_array_equal(shadow_caster(points, sun, buildings)[~margin], expected[~margin])
+
+
+def test_a_building_casts_no_shadow_on_the_plane_of_its_roof():
+    # Only a roof above a point can shade it: level with the roof nothing is shaded, so the
+    # shadow outline on that plane is empty; a millimetre lower it is the swept footprint.
+    sun = SunPosition(np.radians(40.0), np.radians(200.0))
+    building = Building("box", "cuboid", (0.0, 0.0, 30.0), (20.0, 10.0, 30.0), CUBOID)
+    rng = np.random.default_rng(183)
+    points = np.column_stack([rng.uniform(-80, 80, (2000, 2)), np.full(2000, building.top)])
+    assert not in_shadow(points, sun, [building]).any()
+    assert len(shadow_outline(building, sun, building.top)) == 0
+    points[:, 2] = building.top - 1e-3
+    assert in_shadow(points, sun, [building]).any()
+    assert len(shadow_outline(building, sun, building.top - 1e-3)) > 4
+
+
+def random_city(n: int, seed: int) -> list[Building]:
+    """n turned boxes and cylinders of 10-120 m on a 600 m square (a ground grid's worth)."""
+    rng = np.random.default_rng(seed)
+    city = []
+    for k in range(n):
+        height = rng.uniform(10.0, 120.0)
+        kind, exponents = ("cuboid", CUBOID) if k % 3 else ("cylinder", CYLINDER)
+        axes = (rng.uniform(5.0, 30.0), rng.uniform(5.0, 30.0), height / 2)
+        centre = (*rng.uniform(-300.0, 300.0, 2), height / 2)
+        city.append(Building(f"b{k}", kind, centre, axes, exponents, rng.uniform(-np.pi, np.pi)))
+    return city
+
+
+def moved(city: list[Building], shift: np.ndarray) -> list[Building]:
+    """The city moved by ``shift`` (north, east, up) [m]."""
+    return [
+        Building(b.name, b.kind, tuple(np.add(b.center, shift)), b.axes, b.exponents, b.yaw)
+        for b in city
+    ]
+
+
+def test_shadows_do_not_depend_on_where_the_origin_is():
+    # Moving the city and the points together (by whole metres, so that every offset is the
+    # same number) moves the shadows with them: the same casters, with the ground grid (many
+    # buildings) as with the loop over them all, wherever the origin is, below or above.
+    city = random_city(80, seed=184)
+    rng = np.random.default_rng(185)
+    points = np.column_stack([rng.uniform(-350, 350, (3000, 2)), rng.uniform(0, 130, 3000)])
+    for sun in (SunPosition(np.radians(35.0), np.radians(200.0)), SunPosition(0.15, 1.6)):
+        g = as_arrays(city).geometry
+        assert g.grid_nx > 0
+        loop = g._replace(grid_nx=0, grid_ny=0)
+        expected = np.array([caster_of_point(*p, *sun.direction, loop) for p in points])
+        assert 0.05 < np.mean(expected >= 0) < 0.95
+        for shift in ([0.0, 0.0, -500.0], [0.0, 0.0, 300.0], [1000.0, -2000.0, 0.0]):
+            got = shadow_caster(points + shift, sun, moved(city, np.array(shift)))
+            np.testing.assert_array_equal(got, expected, err_msg=str(shift))
