@@ -74,6 +74,46 @@ def test_a_segment_meets_a_footprint_wherever_on_it_the_footprint_lies():
     assert hits > 300 and misses > 300
 
 
+def test_a_segment_that_starts_or_ends_on_the_outline_meets_the_footprint():
+    # The outline's extreme points (x0 +- a, y0) and (x0, y0 +- b) have F = 1 exactly (whole
+    # metres), and the outline belongs to the footprint: a segment that only reaches one of
+    # them meets it, whether it comes head-on along the normal or along the tangent (inside
+    # the bounding box, where F > 1 elsewhere), or leaves from it; a metre short, it does not.
+    x0, y0, a, b = 10.0, -20.0, 16.0, 8.0
+    for d, e in SHAPES:
+        footprint = (x0, y0, a, b, d, e)
+        for (ex, ey), (nx, ny) in (
+            ((x0 - a, y0), (-1.0, 0.0)),
+            ((x0 + a, y0), (1.0, 0.0)),
+            ((x0, y0 - b), (0.0, -1.0)),
+            ((x0, y0 + b), (0.0, 1.0)),
+        ):
+            for ux, uy in ((-nx, -ny), (ny, -nx), (-ny, nx)):  # head-on, along the tangent
+                px, py = ex - 5.0 * ux, ey - 5.0 * uy  # 5 m before the outline point
+                assert ray_meets_footprint(px, py, ux, uy, 0.0, 5.0, *footprint)
+                assert not ray_meets_footprint(px, py, ux, uy, 0.0, 4.0, *footprint)
+            for ux, uy in ((nx, ny), (ny, -nx), (-ny, nx)):  # away, along the tangent
+                assert ray_meets_footprint(ex, ey, ux, uy, 0.0, 5.0, *footprint)
+                assert not ray_meets_footprint(ex, ey, ux, uy, 1.0, 5.0, *footprint)
+
+
+def test_a_ray_that_reaches_the_roof_on_its_edge_is_in_shadow():
+    # Sun at 45 degrees due north, (c, 0, c) exactly: the ray climbs one metre per metre. From
+    # 10 m below the roof and 10 m south of the footprint's southmost point it reaches the
+    # roof's height right at the outline: the edge belongs to the building, so in shadow;
+    # from a metre lower it passes below the edge into the wall, a metre higher above it.
+    c = float(np.sqrt(0.5))
+    for exponents in (CUBOID, CYLINDER, (1.6, 2.4, 2.0)):
+        building = Building("b", "superquadric", (10.0, -20.0, 40.0), (16.0, 8.0, 40.0), exponents)
+        g = as_arrays([building]).geometry
+        x, y, z = 10.0 - 16.0 - 10.0, -20.0, building.top - 10.0
+        assert caster_of_point(x, y, z, c, 0.0, c, g) == 0
+        assert caster_of_point(x, y, z - 1.0, c, 0.0, c, g) == 0
+        assert caster_of_point(x, y, z + 1.0, c, 0.0, c, g) == NO_SHADOW
+        # A point on the wall itself (F = 1 at s = 0) is in shadow too.
+        assert caster_of_point(x + 10.0, y, z, -c, 0.0, c, g) == 0
+
+
 def sun_vector(elevation_deg: float, north: float, east: float) -> tuple[float, float, float]:
     """A unit vector toward the sun at this elevation, its horizontal part along (north, east)
     (a unit vector given exactly, e.g. (0, 1) for due east)."""
