@@ -231,3 +231,20 @@ def test_shadows_do_not_depend_on_where_the_origin_is():
         for shift in ([0.0, 0.0, -500.0], [0.0, 0.0, 300.0], [1000.0, -2000.0, 0.0]):
             got = shadow_caster(points + shift, sun, moved(city, np.array(shift)))
             np.testing.assert_array_equal(got, expected, err_msg=str(shift))
+
+
+def test_a_sun_on_the_horizon_finds_the_same_casters_with_the_grid_as_without():
+    # At elevations of 1e-6 to 1e-20 rad the ray runs 1e6 to 1e20 m per metre of rise,
+    # across the whole ground grid and beyond any integer cell index: the answer is still
+    # the least index of a shading building, as the loop over every building finds it.
+    city = random_city(60, seed=186)
+    g = as_arrays(city).geometry
+    assert g.grid_nx > 0
+    loop = g._replace(grid_nx=0, grid_ny=0)
+    rng = np.random.default_rng(187)
+    points = np.column_stack([rng.uniform(-350, 350, (1500, 2)), rng.uniform(0, 130, 1500)])
+    for elevation in (1e-6, 1e-12, 1e-20):
+        sun = SunPosition(elevation, 2.0)
+        expected = np.array([caster_of_point(*p, *sun.direction, loop) for p in points])
+        assert 0.05 < np.mean(expected >= 0) < 0.95
+        np.testing.assert_array_equal(shadow_caster(points, sun, city), expected)
