@@ -122,34 +122,34 @@ def sun_vector(elevation_deg: float, north: float, east: float) -> tuple[float, 
 
 
 def test_a_ray_along_a_wall_touches_the_outline_at_one_point_and_is_in_shadow():
-    # A box, a cylinder and a superquadric, all with their centre, half-axes and the points
-    # below in whole metres. A ray parallel to the x axis on the line y = y0 + b (or y0 - b)
-    # meets the footprint in the single point (x0, y0 +- b), where F = 1: the outline belongs
-    # to the footprint, so the point is in shadow. One metre further out, and already one
-    # step of the floating-point grid out, the ray passes by: sunlit. The same along y.
+    # Rays parallel to a footprint's axis (a sun due north, south, east or west, given
+    # exactly) on the line of a wall of its bounding box, e.g. y = y0 + b, meet the footprint
+    # in the single point (x0, y0 + b), where F = 1: the outline belongs to the footprint, so
+    # they are in shadow, from 60 m, 1 m or 0 m before that point. A metre further out they
+    # pass by: sunlit; and one step of the floating-point grid out too, although there the
+    # offset from the centre, (y - y0) / b, rounds to 1 (the walls lie nearer to 0 than the
+    # half-axes, so their floating-point steps are finer than those of the offsets).
     for exponents in (CUBOID, CYLINDER, (1.6, 2.4, 2.0)):
-        building = Building("b", "superquadric", (10.0, -20.0, 40.0), (16.0, 8.0, 40.0), exponents)
-        g = as_arrays([building]).geometry
-        (x0, y0, _), (a, b, _) = building.center, building.axes
-        for north, east, wall, offset in (
-            (1.0, 0.0, "y", (-60.0, 0.0)),  # sun due north, the point south of the box
-            (-1.0, 0.0, "y", (60.0, 0.0)),  # due south
-            (0.0, 1.0, "x", (0.0, -50.0)),  # due east
-            (0.0, -1.0, "x", (0.0, 50.0)),  # due west
-        ):
-            sun = sun_vector(30.0, north, east)
-            for side in (-1.0, 1.0):
-                edge = (x0, y0 + side * b) if wall == "y" else (x0 + side * a, y0)
-                normal = (0.0, side) if wall == "y" else (side, 0.0)
-                for out, expected in ((0.0, 0), (1.0, NO_SHADOW), ("ulp", NO_SHADOW)):
-                    x, y = edge[0] + offset[0], edge[1] + offset[1]
-                    if out == "ulp":
-                        x = np.nextafter(x, x + normal[0]) if normal[0] else x
-                        y = np.nextafter(y, y + normal[1]) if normal[1] else y
-                    else:
-                        x, y = x + out * normal[0], y + out * normal[1]
-                    got = caster_of_point(x, y, 1.0, *sun, g)
-                    assert got == expected, (exponents, north, east, side, out)
+        for x0, y0 in ((-2.0, -1.0), (2.0, 1.0)):
+            building = Building("b", "superquadric", (x0, y0, 40.0), (16.0, 8.0, 40.0), exponents)
+            g = as_arrays([building]).geometry
+            for edge, normal in (
+                ((x0 + 16.0, y0), (1.0, 0.0)),
+                ((x0 - 16.0, y0), (-1.0, 0.0)),
+                ((x0, y0 + 8.0), (0.0, 1.0)),
+                ((x0, y0 - 8.0), (0.0, -1.0)),
+            ):
+                for along in ((normal[1], -normal[0]), (-normal[1], normal[0])):
+                    sun = sun_vector(30.0, *along)
+                    for run in (60.0, 1.0, 0.0):
+                        x, y = edge[0] - run * along[0], edge[1] - run * along[1]
+                        out = (np.nextafter(x, x + normal[0]), np.nextafter(y, y + normal[1]))
+                        case = (exponents, x0, normal, along, run)
+                        assert caster_of_point(x, y, 1.0, *sun, g) == 0, case
+                        assert (
+                            caster_of_point(x + normal[0], y + normal[1], 1.0, *sun, g) == NO_SHADOW
+                        )
+                        assert caster_of_point(*out, 1.0, *sun, g) == NO_SHADOW, case
 
 
 def test_a_sun_straight_overhead_shades_the_footprint_below_the_roof():
