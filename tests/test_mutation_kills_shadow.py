@@ -248,3 +248,66 @@ def test_a_sun_on_the_horizon_finds_the_same_casters_with_the_grid_as_without():
         expected = np.array([caster_of_point(*p, *sun.direction, loop) for p in points])
         assert 0.05 < np.mean(expected >= 0) < 0.95
         np.testing.assert_array_equal(shadow_caster(points, sun, city), expected)
+
+
+def test_suns_along_the_axes_find_the_same_casters_with_the_grid_as_without():
+    # Suns due north, south, east and west and at the zenith, given exactly (a zero north or
+    # east component): the ground grid walks the cells of a ray with no extent along an
+    # axis, and finds the same casters as the loop over every building.
+    city = random_city(60, seed=188)
+    g = as_arrays(city).geometry
+    assert g.grid_nx > 0
+    loop = g._replace(grid_nx=0, grid_ny=0)
+    rng = np.random.default_rng(189)
+    points = np.column_stack([rng.uniform(-350, 350, (1500, 2)), rng.uniform(0, 130, 1500)])
+    suns = [sun_vector(20.0, *along) for along in ((1, 0), (-1, 0), (0, 1), (0, -1))]
+    for sun in [*suns, (0.0, 0.0, 1.0)]:
+        expected = [caster_of_point(*p, *sun, loop) for p in points]
+        assert 0.05 < np.mean(np.array(expected) >= 0) < 0.95
+        assert [caster_of_point(*p, *sun, g) for p in points] == expected, sun
+
+
+def swept_extent(building: Building, sun: SunPosition, height: float) -> np.ndarray:
+    """By hand: the bounding box [[x_min, y_min], [x_max, y_max]] of an axis-aligned
+    building's shadow on the plane z = height, its footprint's box [x0 -+ a, y0 -+ b] swept
+    from the run max(base - height, 0) to top - height away from the sun [m]."""
+    (x0, y0, z0), (a, b, c) = building.center, building.axes
+    away = -np.array([np.cos(sun.azimuth), np.sin(sun.azimuth)]) / np.tan(sun.elevation)
+    runs = np.array([max(z0 - c - height, 0.0), z0 + c - height])
+    shifts = runs[:, None] * away
+    return np.array([[x0 - a, y0 - b] + shifts.min(0), [x0 + a, y0 + b] + shifts.max(0)])
+
+
+def inside_convex(ring: np.ndarray, points: np.ndarray, tol: float) -> np.ndarray:
+    """Whether each point is inside or within ``tol`` [m] of the convex ring (closed, either
+    orientation)."""
+    start, edge = ring[:-1], np.diff(ring, axis=0)
+    cross = edge[:, 0] * (points[:, None, 1] - start[:, 1]) - edge[:, 1] * (
+        points[:, None, 0] - start[:, 0]
+    )
+    cross /= np.hypot(*edge.T)
+    return (cross >= -tol).all(1) | (cross <= tol).all(1)
+
+
+def test_the_shadow_outline_spans_the_swept_footprint():
+    # The outline reaches the shadow's extreme points (its bounding box is the footprint's
+    # box swept away from the sun, by hand) and encloses the footprint's outline at both
+    # ends of the sweep; a building above the plane or a sun below the horizon casts an
+    # empty outline, still an array of (x, y) points.
+    from suav_sitl.buildings import footprint_outline
+
+    suns = [SunPosition(np.radians(el), np.radians(az)) for el, az in ((40, 200), (25, 300))]
+    for sun in suns:
+        for exponents in (CUBOID, CYLINDER, (1.6, 2.4, 2.0)):
+            bridge = Building("b", "superquadric", (5.0, -8.0, 50.0), (20.0, 12.0, 10.0), exponents)
+            for height in (12.0, 45.0):  # below the bridge's base, and between base and top
+                outline = shadow_outline(bridge, sun, height)
+                extent = np.array([outline.min(0), outline.max(0)])
+                np.testing.assert_allclose(extent, swept_extent(bridge, sun, height), atol=1e-9)
+                away = -np.array([np.cos(sun.azimuth), np.sin(sun.azimuth)]) / np.tan(sun.elevation)
+                base = footprint_outline(bridge)
+                for run in (max(40.0 - height, 0.0), 60.0 - height):
+                    assert inside_convex(outline, base + run * away, 1e-9).all()
+        assert shadow_outline(bridge, sun, 60.0).shape == (0, 2)
+    down = SunPosition(np.radians(-5.0), 1.0)
+    assert shadow_outline(bridge, down, 12.0).shape == (0, 2)
