@@ -114,6 +114,23 @@ def test_a_ray_that_reaches_the_roof_on_its_edge_is_in_shadow():
         assert caster_of_point(x + 10.0, y, z, -c, 0.0, c, g) == 0
 
 
+def test_a_segment_that_passes_close_by_a_footprint_of_any_size_misses_it():
+    # Circles of 0.1 mm to 10 m radius, passed by a segment whose closest approach to the
+    # centre is the radius times (1 + 1e-11 ... 1e-3): outside, so no meeting; at (1 - 1e-6)
+    # the segment cuts a chord of the footprint and meets it. The test is exact at every
+    # scale, not only for footprints of metres.
+    ux, uy = 0.6, 0.8
+    for radius in (1e-4, 1e-2, 1.0, 10.0):
+        for relative, expected in ((1e-11, False), (1e-8, False), (1e-3, False), (-1e-6, True)):
+            distance = radius * (1.0 + relative)
+            closest = (distance * uy, -distance * ux)  # the foot of the perpendicular
+            px, py = closest[0] - 10 * radius * ux, closest[1] - 10 * radius * uy
+            got = ray_meets_footprint(
+                px, py, ux, uy, 0.0, 20 * radius, 0.0, 0.0, radius, radius, 1.0, 1.0
+            )
+            assert got is expected, (radius, relative)
+
+
 def sun_vector(elevation_deg: float, north: float, east: float) -> tuple[float, float, float]:
     """A unit vector toward the sun at this elevation, its horizontal part along (north, east)
     (a unit vector given exactly, e.g. (0, 1) for due east)."""
@@ -311,3 +328,25 @@ def test_the_shadow_outline_spans_the_swept_footprint():
         assert shadow_outline(bridge, sun, 60.0).shape == (0, 2)
     down = SunPosition(np.radians(-5.0), 1.0)
     assert shadow_outline(bridge, down, 12.0).shape == (0, 2)
+
+
+def test_a_point_just_in_front_of_a_sunlit_wall_is_sunlit():
+    # Suns due north, south, east and west: the footprint's extreme point toward the sun,
+    # e.g. (x0 + a, y0) for a sun due north, is where the sunlit wall faces it. A point up to
+    # a metre in front of it, between base and roof, looks at the sun over open ground
+    # (the footprint is convex): sunlit. A point as far behind it is inside: in shadow.
+    for exponents in (CUBOID, CYLINDER, (1.6, 2.4, 2.0)):
+        building = Building("b", "superquadric", (10.0, -20.0, 40.0), (16.0, 8.0, 40.0), exponents)
+        (x0, y0, z0), (a, b, _) = building.center, building.axes
+        for azimuth, (ex, ey), (nx, ny) in (
+            (0.0, (x0 + a, y0), (1.0, 0.0)),
+            (180.0, (x0 - a, y0), (-1.0, 0.0)),
+            (90.0, (x0, y0 + b), (0.0, 1.0)),
+            (270.0, (x0, y0 - b), (0.0, -1.0)),
+        ):
+            sun = SunPosition(np.radians(35.0), np.radians(azimuth))
+            gap = np.array([0.02, 0.2, 0.5, 0.95])[:, None]
+            front = np.column_stack([(ex, ey) + gap * (nx, ny), np.full(len(gap), z0)])
+            behind = np.column_stack([(ex, ey) - gap * (nx, ny), np.full(len(gap), z0)])
+            assert not in_shadow(front, sun, [building]).any(), (exponents, azimuth)
+            assert in_shadow(behind, sun, [building]).all(), (exponents, azimuth)
