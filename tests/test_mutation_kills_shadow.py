@@ -350,3 +350,47 @@ def test_a_point_just_in_front_of_a_sunlit_wall_is_sunlit():
             behind = np.column_stack([(ex, ey) - gap * (nx, ny), np.full(len(gap), z0)])
             assert not in_shadow(front, sun, [building]).any(), (exponents, azimuth)
             assert in_shadow(behind, sun, [building]).all(), (exponents, azimuth)
+
+
+BOUNDS_CHECKED_WALK = """
+import numpy as np
+from suav_sitl.buildings import as_arrays
+from suav_sitl.scenario import Building
+from suav_sitl.shadow import caster_of_point
+
+rng = np.random.default_rng(190)
+city = [
+    Building(f"b{k}", "cuboid", (*rng.uniform(-300, 300, 2), 30.0), (*rng.uniform(5, 30, 2), 30.0),
+             (3.0, 3.0, 3.0), rng.uniform(-3, 3))
+    for k in range(60)
+]
+g = as_arrays(city).geometry
+loop = g._replace(grid_nx=0, grid_ny=0)
+points = np.column_stack([rng.uniform(-500, 500, (400, 2)), rng.uniform(0, 70, 400)])
+c, s = np.cos(1e-6), np.sin(1e-6)
+for sun in [(c, 0.0, s), (-c, 0.0, s), (0.0, c, s), (0.0, -c, s), (0.6 * c, 0.8 * c, s),
+            (-0.8 * c, -0.6 * c, s), (0.5, 0.5, 0.5**0.5)]:
+    for p in points:
+        assert caster_of_point(*p, *sun, g) == caster_of_point(*p, *sun, loop)
+print("walked")
+"""
+
+
+def test_the_ground_grid_walk_reads_only_its_own_cells(tmp_path):
+    # Rays from inside and around a city, toward suns low enough that their reach crosses
+    # the grid's every edge, compiled with bounds checking in a fresh process: the walk
+    # stays within the grid's cell arrays (an index past them raises IndexError) and finds
+    # the loop's casters.
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[1])
+    path = os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
+    env["PYTHONPATH"] = path
+    run = subprocess.run(
+        [sys.executable, "-c", BOUNDS_CHECKED_WALK], env=env, capture_output=True, text=True
+    )
+    assert run.returncode == 0 and run.stdout.strip() == "walked", run.stderr[-2000:]
