@@ -367,20 +367,21 @@ city = [
 g = as_arrays(city).geometry
 loop = g._replace(grid_nx=0, grid_ny=0)
 points = np.column_stack([rng.uniform(-500, 500, (400, 2)), rng.uniform(0, 70, 400)])
-c, s = np.cos(1e-6), np.sin(1e-6)
-for sun in [(c, 0.0, s), (-c, 0.0, s), (0.0, c, s), (0.0, -c, s), (0.6 * c, 0.8 * c, s),
-            (-0.8 * c, -0.6 * c, s), (0.5, 0.5, 0.5**0.5)]:
-    for p in points:
-        assert caster_of_point(*p, *sun, g) == caster_of_point(*p, *sun, loop)
+for elevation in (1e-6, 1e-20):
+    c, s = np.cos(elevation), np.sin(elevation)
+    for sun in [(c, 0.0, s), (-c, 0.0, s), (0.0, c, s), (0.0, -c, s), (0.6 * c, 0.8 * c, s),
+                (-0.8 * c, -0.6 * c, s), (0.5, 0.5, 0.5**0.5)]:
+        for p in points:
+            assert caster_of_point(*p, *sun, g) == caster_of_point(*p, *sun, loop)
 print("walked")
 """
 
 
 def test_the_ground_grid_walk_reads_only_its_own_cells(tmp_path):
-    # Rays from inside and around a city, toward suns low enough that their reach crosses
-    # the grid's every edge, compiled with bounds checking in a fresh process: the walk
-    # stays within the grid's cell arrays (an index past them raises IndexError) and finds
-    # the loop's casters.
+    # Rays from inside and around a city, toward suns low enough (1e-6 and 1e-20 rad) that
+    # their reach crosses the grid's every edge, compiled with bounds checking in a fresh
+    # process: the walk stays within the grid's cell arrays (an index past them raises
+    # IndexError) and finds the loop's casters.
     import os
     import subprocess
     import sys
