@@ -245,7 +245,7 @@ def test_shadows_do_not_depend_on_where_the_origin_is():
         loop = g._replace(grid_nx=0, grid_ny=0)
         expected = np.array([caster_of_point(*p, *sun.direction, loop) for p in points])
         assert 0.05 < np.mean(expected >= 0) < 0.95
-        for shift in ([0.0, 0.0, -500.0], [0.0, 0.0, 300.0], [1000.0, -2000.0, 0.0]):
+        for shift in ([0.0, 0.0, -500.0], [0.0, 0.0, 300.0], [1e3, -2e3, 0.0], [-1e3, 2e3, 0.0]):
             got = shadow_caster(points + shift, sun, moved(city, np.array(shift)))
             np.testing.assert_array_equal(got, expected, err_msg=str(shift))
 
