@@ -395,3 +395,27 @@ def test_the_ground_grid_walk_reads_only_its_own_cells(tmp_path):
         [sys.executable, "-c", BOUNDS_CHECKED_WALK], env=env, capture_output=True, text=True
     )
     assert run.returncode == 0 and run.stdout.strip() == "walked", run.stderr[-2000:]
+
+
+def test_a_grid_of_small_obstacles_finds_the_same_casters_as_the_loop():
+    # Forty posts and kiosks of 0.1-0.4 m half-width on a 20 m square: the ground grid's
+    # cells are then under a metre wide, and the walk still finds the loop's casters.
+    rng = np.random.default_rng(191)
+    posts = []
+    for k in range(40):
+        height = rng.uniform(2.0, 10.0)
+        axes = (*rng.uniform(0.1, 0.4, 2), height / 2)
+        exponents = CUBOID if k % 2 else CYLINDER
+        posts.append(
+            Building(
+                f"p{k}", "superquadric", (*rng.uniform(-10, 10, 2), height / 2), axes, exponents
+            )
+        )
+    g = as_arrays(posts).geometry
+    assert g.grid_nx > 0 and g.cell < 1.0
+    loop = g._replace(grid_nx=0, grid_ny=0)
+    points = np.column_stack([rng.uniform(-25, 25, (3000, 2)), rng.uniform(0, 10, 3000)])
+    for sun in (SunPosition(np.radians(10.0), np.radians(200.0)), SunPosition(0.4, 0.9)):
+        expected = np.array([caster_of_point(*p, *sun.direction, loop) for p in points])
+        assert 0.02 < np.mean(expected >= 0) < 0.95
+        np.testing.assert_array_equal(shadow_caster(points, sun, posts), expected)
