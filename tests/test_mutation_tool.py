@@ -209,6 +209,9 @@ def test_a_listed_survivor_counts_as_equivalent_and_an_unlisted_one_does_not(
     ]
     assert mutation.equivalent_reason(rows[2], entries) == "xs has one element"
     assert mutation.equivalent_reason(rows[3], entries) is None
+    on_line = [{**entries[0], "line": 5}]  # a common change, named on its line only
+    assert mutation.equivalent_reason(rows[2], on_line) is None
+    assert mutation.equivalent_reason({**rows[2], "line": 5}, on_line) == "xs has one element"
     results = {"module": "m.py", "mutants": 6, "pending": 1, "mutants_run": rows}
     standing = mutation.module_standing(results, entries)
     assert standing["run"] == 4 and standing["killed"] == 2 and standing["survived"] == 2
@@ -221,20 +224,17 @@ def test_a_listed_survivor_counts_as_equivalent_and_an_unlisted_one_does_not(
 def test_every_listed_equivalent_is_a_survivor_of_the_committed_results() -> None:
     """A listed mutant that no committed run let survive is a claim nothing holds up: a test
     kills it (then it was not equivalent), or its source is gone."""
-    survivors: dict[str, set[tuple[str, str]]] = {}
+    survivors: dict[str, list[dict]] = {}
     for path in mutation.RESULTS.glob("*.json"):
         results = json.loads(path.read_text())
-        survivors[results["module"]] = {
-            mutation.changed_source(row["diff"])
-            for row in results["mutants_run"]
-            if row["outcome"] == "survived"
-        }
+        rows = [row for row in results["mutants_run"] if row["outcome"] == "survived"]
+        survivors[results["module"]] = rows
     for module, entries in mutation.load_equivalents().items():
         assert module in mutation.MODULE_TESTS, module
         for entry in entries:
             assert entry["why"].strip(), entry
-            change = (entry["removed"], entry["added"])
-            assert change in survivors.get(module, set()), (module, change)
+            rows = survivors.get(module, [])
+            assert any(mutation.equivalent_reason(row, [entry]) for row in rows), entry
 
 
 def test_the_summary_marks_changed_and_missing_sources_and_modules_without_results(

@@ -29,7 +29,8 @@ What it does, for the module given:
 Equivalent survivors. A survivor that no test can kill (it changes no behaviour) is listed
 in ``tools/mutation_equivalents.toml`` with the reason: its module, the source line(s) the
 mutant removes and the one(s) it puts in (whitespace ignored, so one entry covers the same
-change wherever the module makes it). The survivors' report marks each listed one with its
+change wherever the module makes it; an entry for a change too common for that also names
+its line). The survivors' report marks each listed one with its
 reason, and ``--summary`` gives, over the committed results of every module, the score of
 the mutants run and the score of the non-equivalent ones, and names each survivor that is
 neither killed nor listed.
@@ -430,10 +431,14 @@ def load_equivalents(path: Path = EQUIVALENTS) -> dict[str, list[dict]]:
 
 
 def equivalent_reason(row: dict, entries: list[dict]) -> str | None:
-    """Why the survivor ``row`` is equivalent, if ``entries`` (its module's) list it."""
+    """Why the survivor ``row`` is equivalent, if ``entries`` (its module's) list it. An
+    entry with a ``line`` (for a change too common to name one mutant, ``return False``
+    into ``True``) matches on that line only."""
     removed, added = changed_source(row["diff"])
     for entry in entries:
-        if (entry["removed"], entry["added"]) == (removed, added):
+        if (entry["removed"], entry["added"]) != (removed, added):
+            continue
+        if entry.get("line") in (None, row.get("line")):
             return entry["why"]
     return None
 
