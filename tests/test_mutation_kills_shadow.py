@@ -250,16 +250,22 @@ def test_shadows_do_not_depend_on_where_the_origin_is():
             np.testing.assert_array_equal(got, expected, err_msg=str(shift))
 
 
+def _gridded_city_and_points(seed: int):
+    """A random city of 60 buildings, its geometry with the ground grid and without it (the
+    loop over every building), and 1500 points in and around it."""
+    city = random_city(60, seed=seed)
+    g = as_arrays(city).geometry
+    assert g.grid_nx > 0
+    rng = np.random.default_rng(seed + 1)
+    points = np.column_stack([rng.uniform(-350, 350, (1500, 2)), rng.uniform(0, 130, 1500)])
+    return city, g, g._replace(grid_nx=0, grid_ny=0), points
+
+
 def test_a_sun_on_the_horizon_finds_the_same_casters_with_the_grid_as_without():
     # At elevations of 1e-6 to 1e-20 rad the ray runs 1e6 to 1e20 m per metre of rise,
     # across the whole ground grid and beyond any integer cell index: the answer is still
     # the least index of a shading building, as the loop over every building finds it.
-    city = random_city(60, seed=186)
-    g = as_arrays(city).geometry
-    assert g.grid_nx > 0
-    loop = g._replace(grid_nx=0, grid_ny=0)
-    rng = np.random.default_rng(187)
-    points = np.column_stack([rng.uniform(-350, 350, (1500, 2)), rng.uniform(0, 130, 1500)])
+    city, _, loop, points = _gridded_city_and_points(186)
     for elevation in (1e-6, 1e-12, 1e-20):
         sun = SunPosition(elevation, 2.0)
         expected = np.array([caster_of_point(*p, *sun.direction, loop) for p in points])
@@ -271,12 +277,7 @@ def test_suns_along_the_axes_find_the_same_casters_with_the_grid_as_without():
     # Suns due north, south, east and west and at the zenith, given exactly (a zero north or
     # east component): the ground grid walks the cells of a ray with no extent along an
     # axis, and finds the same casters as the loop over every building.
-    city = random_city(60, seed=188)
-    g = as_arrays(city).geometry
-    assert g.grid_nx > 0
-    loop = g._replace(grid_nx=0, grid_ny=0)
-    rng = np.random.default_rng(189)
-    points = np.column_stack([rng.uniform(-350, 350, (1500, 2)), rng.uniform(0, 130, 1500)])
+    _, g, loop, points = _gridded_city_and_points(188)
     suns = [sun_vector(20.0, *along) for along in ((1, 0), (-1, 0), (0, 1), (0, -1))]
     for sun in [*suns, (0.0, 0.0, 1.0)]:
         expected = [caster_of_point(*p, *sun, loop) for p in points]
