@@ -396,10 +396,9 @@ def test_a_log_with_a_number_that_is_not_finite_is_one_line(tmp_path, name):
     from fuzz_cases import run_cli
 
     from suav_sitl import dynamics
+    from suav_sitl.flight_record import record_at
     from suav_sitl.record import FlightRecorder
     from suav_sitl.scenario import default_scenario
-
-    from suav_sitl.flight_record import record_at
 
     scenario = default_scenario()
     samples = dynamics.fly_banks(scenario, [0.1] * 20)

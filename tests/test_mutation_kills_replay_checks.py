@@ -459,7 +459,7 @@ def test_a_check_result_cannot_be_altered():
         result.passed = True
 
 
-def _held(fresh, field: str, k: int) -> SimpleNamespace:
+def _held(fresh, field: str, k: int) -> SimpleNamespace:  # noqa: F811
     """The fresh log's records held in memory with a NaN at ``field``[k]: the reader refuses
     such a file, but the checks are also called on records a script holds."""
     samples = _copy(fresh)
