@@ -650,8 +650,13 @@ def _execute(work: Path, config: Path, module: str, deadline: float | None, rech
     try:
         with use_db("session.sqlite", WorkDB.Mode.open) as db:
             entries = load_equivalents().get(module, [])
+
+            def listed(item, result) -> bool:
+                row = {"diff": "".join(result.diff or ""), "line": item.mutations[0].start_pos[0]}
+                return equivalent_reason(row, entries) is not None
+
             survivors = [
-                (equivalent_reason({"diff": "".join(result.diff or "")}, entries) is not None, item)
+                (listed(item, result), item)
                 for item, result in db.completed_work_items
                 if recheck and result.test_outcome == TestOutcome.SURVIVED
             ]
