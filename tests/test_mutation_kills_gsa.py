@@ -9,6 +9,7 @@ import warnings
 
 import numpy as np
 import pytest
+from test_mutation_kills_pso import Recorder as FirstThenLater
 
 from suav_sitl.optim import minimize
 from suav_sitl.optim.gsa import _pull, kbest, masses, rank_masses
@@ -137,16 +138,7 @@ def test_a_point_that_only_ties_the_best_does_not_replace_it(seed):
     as when every later point is worse, its gbest held at the first (the masses rank ties
     in index order either way, and the draws do not depend on the fitness)."""
 
-    class Flat(Recorder):
-        def __init__(self, later: float):
-            super().__init__(np.zeros(3))
-            self.later = later
-
-        def __call__(self, X: np.ndarray) -> np.ndarray:
-            self.populations.append(X.copy())
-            return np.full(len(X), 0.0 if len(self.populations) == 1 else self.later)
-
-    flat, worse = Flat(0.0), Flat(1.0)
+    flat, worse = FirstThenLater(0.0, 0.0), FirstThenLater(0.0, 1.0)
     for objective in (flat, worse):
         minimize(objective, [(-10.0, 10.0)] * 3, "gsa", 6, 5, seed=seed)
     assert len(flat.populations) == len(worse.populations) == 6
