@@ -148,6 +148,28 @@ def test_a_new_session_of_the_same_source_takes_the_recorded_outcomes(
     assert mutation._mutants(changed, module) == ([], pending)
 
 
+def test_a_session_is_made_anew_until_one_was_made_of_the_present_source(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    module, work = "pkg/tiny.py", tmp_path / "work"
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / module).write_text(TINY)
+    monkeypatch.setattr(mutation, "ROOT", tmp_path)
+    monkeypatch.setattr(mutation, "_copy_project", lambda work: work.mkdir(exist_ok=True))
+
+    assert mutation._open_session(work, module, fresh=False)
+    (work / "session.sqlite").write_bytes(b"")  # a run whose baseline failed left this
+    assert mutation._open_session(work, module, fresh=False)
+    assert not (work / "session.sqlite").exists()
+
+    mutation._stamp_session(work, module)
+    assert not mutation._open_session(work, module, fresh=False)
+    assert mutation._open_session(work, module, fresh=True)
+    mutation._stamp_session(work, module)
+    (tmp_path / module).write_text(TINY.replace("3", "4"))
+    assert mutation._open_session(work, module, fresh=False)
+
+
 def _collected(args: list[str]) -> set[str]:
     """The test ids pytest selects with ``args`` (collection only)."""
     command = [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"]

@@ -679,15 +679,25 @@ def _execute(work: Path, config: Path, module: str, deadline: float | None, rech
 
 def _open_session(work: Path, module: str, fresh: bool) -> bool:
     """Copy the project into ``work``; True when a new session must be made there (none yet,
-    or ``module`` changed since it was made)."""
-    digest = source_sha256((ROOT / module).read_bytes())
+    or ``module`` changed since it was made). The stamp of the module's source is written by
+    ``_stamp_session`` once the session is made, so a run that fails before (its baseline,
+    say) leaves no stamp, and the next run makes the session anew."""
     stamp = work / "module.sha256"
-    new = fresh or not stamp.exists() or stamp.read_text() != digest
+    new = fresh or not stamp.exists() or stamp.read_text() != _source_digest(module)
     if new:
         shutil.rmtree(work, ignore_errors=True)
     _copy_project(work)  # over any earlier copy: the module is unmutated again, tests are new
-    stamp.write_text(digest)
     return new
+
+
+def _source_digest(module: str) -> str:
+    """The sha256 of ``module``'s source as it is in the project."""
+    return source_sha256((ROOT / module).read_bytes())
+
+
+def _stamp_session(work: Path, module: str) -> None:
+    """Mark the session in ``work`` as made of ``module``'s present source."""
+    (work / "module.sha256").write_text(_source_digest(module))
 
 
 def mutate(
@@ -710,6 +720,7 @@ def mutate(
         _cosmic(work, "cosmic-ray", "init", config.name, "session.sqlite")
         _cosmic(work, "cr-filter-operators", "session.sqlite", config.name)
         (work / "seconds").write_text("0")
+        _stamp_session(work, module)
         if not fresh:
             print(f"{module}: {_resume_recorded(work, module)} results carried over", flush=True)
     _execute(work, config, module, deadline, recheck)
