@@ -170,6 +170,43 @@ def test_a_session_is_made_anew_until_one_was_made_of_the_present_source(
     assert mutation._open_session(work, module, fresh=False)
 
 
+def _tiny_session(work: Path) -> Path:
+    """A session of TINY whose test command checks three values of ``f``."""
+    import toml
+
+    (work / "pkg").mkdir(parents=True)
+    (work / "pkg" / "tiny.py").write_text(TINY)
+    check = "from pkg.tiny import f; raise SystemExit((f(1, 1), f(1, 2), f(0, 2)) != (1, 0, 1))"
+    config = {
+        "cosmic-ray": {
+            "module-path": "pkg/tiny.py",
+            "timeout": 30,
+            "excluded-modules": [],
+            "test-command": f"{sys.executable} -c '{check}'",
+            "distributor": {"name": "local"},
+        }
+    }
+    (work / "mutation.toml").write_text(toml.dumps(config))
+    mutation._cosmic(work, "cosmic-ray", "init", "mutation.toml", "session.sqlite")
+    return work / "mutation.toml"
+
+
+def test_mutants_run_on_two_workers_end_as_on_one(tmp_path: Path) -> None:
+    pytest.importorskip("cosmic_ray")
+    module = "pkg/tiny.py"
+    outcomes = []
+    for workers in (1, 2):
+        work = tmp_path / f"on{workers}"
+        mutation._execute(work, _tiny_session(work), module, None, False, workers)
+        rows, pending = mutation._mutants(work, module)
+        assert pending == 0 and (work / module).read_text() == TINY
+        outcomes.append(sorted((r["operator"], r["occurrence"], r["outcome"]) for r in rows))
+    assert outcomes[0] == outcomes[1]
+    assert {"killed", "survived"} <= {outcome for *_, outcome in outcomes[0]}
+    for copy in (tmp_path / "on2.worker0", tmp_path / "on2.worker1"):
+        assert (copy / module).read_text() == TINY
+
+
 def _collected(args: list[str]) -> set[str]:
     """The test ids pytest selects with ``args`` (collection only)."""
     command = [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"]

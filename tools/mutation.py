@@ -632,12 +632,15 @@ def _resume_recorded(work: Path, module: str) -> int:
     return len(found)
 
 
-def _execute(work: Path, config: Path, module: str, deadline: float | None, recheck: bool) -> None:
+def _execute(
+    work: Path, config: Path, module: str, deadline: float | None, recheck: bool, workers: int = 1
+) -> None:
     """cosmic-ray's local distributor, one mutant at a time, stopping between two mutants
     once ``deadline`` (time.monotonic) has passed; the rest stay pending in the session.
     A mutant inside an annotation of ``module`` is marked skipped, as equivalent, unrun.
     With ``recheck``, the survivors run again first, against the tests as they are now
-    (those listed as equivalent last)."""
+    (those listed as equivalent last). With ``workers`` above 1, that many mutants run at
+    once, each in a copy of the project of its own."""
     from cosmic_ray.config import load_config
     from cosmic_ray.mutating import mutate_and_test
     from cosmic_ray.work_db import WorkDB, use_db
@@ -663,18 +666,67 @@ def _execute(work: Path, config: Path, module: str, deadline: float | None, rech
             # The survivors not listed as equivalent first: a recheck cut short by its
             # budget has then tried the new tests on those that they were written for.
             survivors = [item for _, item in sorted(survivors, key=lambda pair: pair[0])]
+            to_run = []
             for item in survivors + list(db.pending_work_items):  # random order: a sample
                 mutation = item.mutations[0]
                 if in_annotation(spans, mutation.start_pos, mutation.end_pos):
                     skip = WorkResult(WorkerOutcome.SKIPPED, output=EQUIVALENT_ANNOTATION)
                     db.set_result(item.job_id, skip)
-                    continue
-                if deadline is not None and time.monotonic() > deadline:
-                    break
-                result = mutate_and_test(item.mutations, settings.test_command, settings.timeout)
-                db.set_result(item.job_id, result)
+                else:
+                    to_run.append(item)
+            test = (settings.test_command, settings.timeout)
+            if workers == 1:
+                for item in to_run:
+                    if deadline is not None and time.monotonic() > deadline:
+                        break
+                    db.set_result(item.job_id, mutate_and_test(item.mutations, *test))
+            else:
+                _execute_in_copies(work, to_run, test, deadline, workers, db.set_result)
     finally:
         os.chdir(here)
+
+
+def _execute_in_copies(work, items, test, deadline, workers: int, record) -> None:
+    """Run the mutants of ``items`` on ``workers`` processes, each in a copy of ``work`` of
+    its own (cosmic-ray mutates the module in place), handing out one mutant at a time and
+    none once ``deadline`` has passed; ``record(job_id, result)`` as each one ends. A mutant
+    with a numba kernel compiles in a cache of its own, so the copies share nothing."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    context = multiprocessing.get_context("fork")
+    copies = context.SimpleQueue()
+    for index in range(workers):
+        copy = work.with_name(f"{work.name}.worker{index}")
+        shutil.rmtree(copy, ignore_errors=True)
+        shutil.copytree(work, copy, ignore=shutil.ignore_patterns("session.sqlite"))
+        copies.put(str(copy))
+    with ProcessPoolExecutor(workers, context, initializer=_enter_copy, initargs=(copies,)) as pool:
+        queue, running = iter(items), {}
+        while True:
+            while len(running) < workers and (deadline is None or time.monotonic() < deadline):
+                item = next(queue, None)
+                if item is None:
+                    break
+                running[pool.submit(_mutate_and_test, item.mutations, *test)] = item.job_id
+            if not running:
+                return
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                record(running.pop(future), future.result())
+
+
+def _enter_copy(copies) -> None:
+    """A worker's start: work in the next copy of the project nobody has taken."""
+    os.chdir(copies.get())
+
+
+def _mutate_and_test(mutations, test_command: str, timeout: float):
+    """cosmic-ray's run of one mutant, in the worker's copy (a function of this module, so
+    that the worker processes can call it)."""
+    from cosmic_ray.mutating import mutate_and_test
+
+    return mutate_and_test(mutations, test_command, timeout)
 
 
 def _open_session(work: Path, module: str, fresh: bool) -> bool:
@@ -701,7 +753,11 @@ def _stamp_session(work: Path, module: str) -> None:
 
 
 def mutate(
-    module: str, minutes: float | None = None, fresh: bool = False, recheck: bool = False
+    module: str,
+    minutes: float | None = None,
+    fresh: bool = False,
+    recheck: bool = False,
+    workers: int = 1,
 ) -> dict:
     """Run cosmic-ray over ``module`` (for at most ``minutes``, then the rest of its mutants
     wait for the next run) and write its results; returns the summary."""
@@ -723,7 +779,7 @@ def mutate(
         _stamp_session(work, module)
         if not fresh:
             print(f"{module}: {_resume_recorded(work, module)} results carried over", flush=True)
-    _execute(work, config, module, deadline, recheck)
+    _execute(work, config, module, deadline, recheck, workers)
     seconds = float((work / "seconds").read_text()) + time.monotonic() - start
     (work / "seconds").write_text(str(seconds))
     rows, pending = _mutants(work, module)
@@ -786,6 +842,7 @@ def main() -> None:
     parser.add_argument("--summary", action="store_true", help="the committed results' scores")
     parser.add_argument("--fresh", action="store_true", help="start the module's session anew")
     parser.add_argument("--recheck", action="store_true", help="run the survivors again first")
+    parser.add_argument("--workers", type=int, default=1, help="mutants run at once (cores)")
     parser.add_argument("--run-tests", metavar="MODULE", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.run_tests:
@@ -802,7 +859,9 @@ def main() -> None:
             print(module, " ".join(test_args(module)))
         return
     yield_to_other_sessions()
-    mutate(args.module, args.minutes, args.fresh, args.recheck)
+    if args.workers < 1:
+        sys.exit(f"--workers {args.workers}: must be at least 1")
+    mutate(args.module, args.minutes, args.fresh, args.recheck, args.workers)
 
 
 if __name__ == "__main__":
