@@ -20,8 +20,9 @@ What it does, for the module given:
    order, as cosmic-ray's local distributor does; with ``--minutes`` it stops between two
    mutants when the time is up, and the next run goes on with those left (the session is
    made anew when the module's source has changed, or with ``--fresh``); ``--recheck``
-   first runs the session's survivors again, against the tests as they are now (after
-   tests were written for them);
+   runs the session's survivors again, against the tests as they are now (after tests were
+   written for them): those not listed as equivalent before the mutants not run yet, the
+   listed ones after; ``--workers 2`` runs two mutants at once, each in a copy of its own;
 4. writes ``tools/results/mutation/<module>.json`` (every mutant run and its outcome, and
    the sha256 of the module's source) and ``<module>.md`` (the score and the diff of each
    survivor). A timeout counts as killed, as in cosmic-ray, and is listed apart.
@@ -638,9 +639,9 @@ def _execute(
     """cosmic-ray's local distributor, one mutant at a time, stopping between two mutants
     once ``deadline`` (time.monotonic) has passed; the rest stay pending in the session.
     A mutant inside an annotation of ``module`` is marked skipped, as equivalent, unrun.
-    With ``recheck``, the survivors run again first, against the tests as they are now
-    (those listed as equivalent last). With ``workers`` above 1, that many mutants run at
-    once, each in a copy of the project of its own."""
+    With ``recheck``, the survivors run again, against the tests as they are now: those not
+    listed as equivalent first, those listed after the mutants not run yet. With ``workers``
+    above 1, that many mutants run at once, each in a copy of the project of its own."""
     from cosmic_ray.config import load_config
     from cosmic_ray.mutating import mutate_and_test
     from cosmic_ray.work_db import WorkDB, use_db
@@ -663,11 +664,14 @@ def _execute(
                 for item, result in db.completed_work_items
                 if recheck and result.test_outcome == TestOutcome.SURVIVED
             ]
-            # The survivors not listed as equivalent first: a recheck cut short by its
-            # budget has then tried the new tests on those that they were written for.
-            survivors = [item for _, item in sorted(survivors, key=lambda pair: pair[0])]
+            # The survivors not listed as equivalent first, then the mutants not run yet,
+            # then the listed survivors: a recheck cut short by its budget has tried the new
+            # tests on the survivors they were written for and on mutants never run before
+            # it spends a whole run of the tests on each mutant believed equivalent.
+            unexplained = [item for is_listed, item in survivors if not is_listed]
+            equivalent = [item for is_listed, item in survivors if is_listed]
             to_run = []
-            for item in survivors + list(db.pending_work_items):  # random order: a sample
+            for item in unexplained + list(db.pending_work_items) + equivalent:
                 mutation = item.mutations[0]
                 if in_annotation(spans, mutation.start_pos, mutation.end_pos):
                     skip = WorkResult(WorkerOutcome.SKIPPED, output=EQUIVALENT_ANNOTATION)
@@ -841,7 +845,7 @@ def main() -> None:
     parser.add_argument("--count", action="store_true", help="mutants and equivalents per module")
     parser.add_argument("--summary", action="store_true", help="the committed results' scores")
     parser.add_argument("--fresh", action="store_true", help="start the module's session anew")
-    parser.add_argument("--recheck", action="store_true", help="run the survivors again first")
+    parser.add_argument("--recheck", action="store_true", help="run the survivors again")
     parser.add_argument("--workers", type=int, default=1, help="mutants run at once (cores)")
     parser.add_argument("--run-tests", metavar="MODULE", help=argparse.SUPPRESS)
     args = parser.parse_args()
