@@ -83,7 +83,9 @@ def ground_grid(center: np.ndarray, axes: np.ndarray):
     radius = np.hypot(axes[:, 0], axes[:, 1])
     low = (center[:, :2] - radius[:, None]).min(axis=0)
     high = (center[:, :2] + radius[:, None]).max(axis=0)
-    cell = max(2.0 * float(np.median(radius)), float((high - low).max()) / GRID_MAX_CELLS)
+    # n cells hold a span s when s / cell < n: the side s / (n - 1) keeps to GRID_MAX_CELLS.
+    widest_span = float((high - low).max())
+    cell = max(2.0 * float(np.median(radius)), widest_span / (GRID_MAX_CELLS - 1))
     nx, ny = (int(v) for v in np.floor((high - low) / cell) + 1)
     first = np.floor((center[:, :2] - radius[:, None] - low) / cell).astype(np.int64)
     last = np.floor((center[:, :2] + radius[:, None] - low) / cell).astype(np.int64)

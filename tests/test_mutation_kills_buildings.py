@@ -1,0 +1,128 @@
+"""The parts of buildings.py that mutation testing found untested (tools/results/mutation.md).
+
+Each test holds buildings.py to a reference of its own: the ground grid to the plain test of
+every building's bounding circle, the summary of a ``Geometry`` to its definition over the
+buildings, one at a time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from suav_sitl.buildings import (
+    GRID_MAX_CELLS,
+    GRID_MIN_BUILDINGS,
+    as_arrays,
+    footprint_outline,
+    ground_grid,
+)
+from suav_sitl.scenario import Building
+
+
+def scattered_city(seed: int, count: int) -> tuple[Building, ...]:
+    """``count`` turned superquadrics over a ground 900 m north-south by 300 m east-west,
+    south-west of the origin, so that the grid's x and y ranges differ."""
+    rng = np.random.default_rng(seed)
+    return tuple(
+        Building(
+            f"b{k}",
+            "superquadric",
+            (rng.uniform(-1000.0, -100.0), rng.uniform(-500.0, -200.0), rng.uniform(5.0, 40.0)),
+            (rng.uniform(3.0, 30.0), rng.uniform(3.0, 30.0), rng.uniform(5.0, 40.0)),
+            (rng.uniform(1.0, 4.0), rng.uniform(1.0, 4.0), rng.uniform(1.0, 4.0)),
+            rng.uniform(-math.pi, math.pi),
+        )
+        for k in range(count)
+    )
+
+
+def cell_of(point: np.ndarray, grid: tuple) -> int | None:
+    """The index of the grid cell holding a ground point (x, y) [m], None off the grid."""
+    grid_x, grid_y, cell, nx, ny, _, _ = grid
+    i, j = math.floor((point[0] - grid_x) / cell), math.floor((point[1] - grid_y) / cell)
+    return i * ny + j if 0 <= i < nx and 0 <= j < ny else None
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_grid_cell_lists_every_building_whose_bounding_circle_holds_a_point_of_it(seed):
+    arrays = as_arrays(scattered_city(seed, 60))
+    grid = ground_grid(arrays.center, arrays.axes)
+    *_, nx, ny, cell_start, cell_items = grid
+    assert nx > 1 and ny > 1 and len(cell_start) == nx * ny + 1
+    assert cell_start[0] == 0 and cell_start[-1] == len(cell_items)
+    assert (np.diff(cell_start) >= 0).all()
+
+    radius = np.hypot(arrays.axes[:, 0], arrays.axes[:, 1])
+    rng = np.random.default_rng(seed)
+    for k in range(len(arrays)):  # points inside each bounding circle, out to its rim
+        angle, reach = rng.uniform(0, 2 * math.pi, 40), radius[k] * np.sqrt(rng.uniform(0, 1, 40))
+        for x, y in arrays.center[k, :2] + reach[:, None] * np.c_[np.cos(angle), np.sin(angle)]:
+            index = cell_of((x, y), grid)
+            assert index is not None, f"building {k}: ({x}, {y}) off the grid"
+            assert k in cell_items[cell_start[index] : cell_start[index + 1]]
+
+
+def test_a_grid_cell_lists_no_building_whose_bounding_square_misses_it():
+    arrays = as_arrays(scattered_city(3, 60))
+    grid_x, grid_y, cell, nx, ny, cell_start, cell_items = ground_grid(arrays.center, arrays.axes)
+    radius = np.hypot(arrays.axes[:, 0], arrays.axes[:, 1])
+    low = arrays.center[:, :2] - radius[:, None]
+    high = arrays.center[:, :2] + radius[:, None]
+    for i in range(nx):
+        for j in range(ny):
+            south, west = grid_x + i * cell, grid_y + j * cell
+            listed = cell_items[cell_start[i * ny + j] : cell_start[i * ny + j + 1]]
+            for k in listed:
+                assert low[k, 0] < south + cell and high[k, 0] >= south
+                assert low[k, 1] < west + cell and high[k, 1] >= west
+
+
+def test_too_few_buildings_make_no_grid():
+    arrays = as_arrays(scattered_city(4, GRID_MIN_BUILDINGS - 1))
+    assert arrays.geometry.grid_nx == 0
+    assert as_arrays(scattered_city(4, GRID_MIN_BUILDINGS)).geometry.grid_nx > 0
+
+
+@pytest.mark.parametrize("count", [5, 60])
+def test_the_geometry_s_summary_is_its_definition_over_the_buildings(count):
+    buildings = scattered_city(5, count)
+    geometry = as_arrays(buildings).geometry
+    assert geometry.highest_roof == max(b.top for b in buildings)
+    assert geometry.widest == max(max(b.axes[:2]) for b in buildings)
+    assert geometry.flattest == min(min(b.exponents[:2]) for b in buildings)
+
+
+def test_an_outline_has_96_segments_unless_told_otherwise():
+    building = scattered_city(6, 1)[0]
+    assert footprint_outline(building).shape == (97, 2)
+    assert footprint_outline(building, n=12).shape == (13, 2)
+
+
+def test_a_city_wider_than_the_grid_s_limit_gets_the_widest_cells_the_limit_allows():
+    rng = np.random.default_rng(7)
+    centers = np.c_[rng.uniform(-20e3, 30e3, 40), rng.uniform(-2e3, 1e3, 40), np.full(40, 20.0)]
+    axes = np.c_[rng.uniform(5.0, 15.0, (40, 2)), np.full(40, 20.0)]
+    grid_x, grid_y, cell, nx, ny, cell_start, cell_items = ground_grid(centers, axes)
+    assert nx == GRID_MAX_CELLS and ny < GRID_MAX_CELLS
+    radius = np.hypot(axes[:, 0], axes[:, 1])
+    assert grid_x + nx * cell >= (centers[:, 0] + radius).max()
+    assert grid_y + ny * cell >= (centers[:, 1] + radius).max()
+    assert len(cell_items) >= 40
+
+
+def test_building_arrays_cannot_be_changed_under_their_cached_geometry():
+    arrays = as_arrays(scattered_city(8, 3))
+    assert arrays.geometry.highest_roof == arrays.top.max()
+    with pytest.raises(AttributeError):
+        arrays.center = arrays.center + 100.0
+
+
+@pytest.mark.parametrize("count", [0, 1, 4])
+def test_every_array_has_a_row_per_building(count):
+    arrays = as_arrays(scattered_city(9, count))
+    assert len(arrays) == count
+    assert arrays.center.shape == arrays.axes.shape == arrays.exponents.shape == (count, 3)
+    assert arrays.yaw.shape == (count,)
