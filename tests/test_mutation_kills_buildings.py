@@ -17,6 +17,10 @@ from suav_sitl.buildings import (
     GRID_MIN_BUILDINGS,
     as_arrays,
     footprint_outline,
+    gamma_parts,
+    gradient_of,
+    gradient_of_parts,
+    gradient_terms,
     ground_grid,
 )
 from suav_sitl.scenario import Building
@@ -126,3 +130,24 @@ def test_every_array_has_a_row_per_building(count):
     assert len(arrays) == count
     assert arrays.center.shape == arrays.axes.shape == arrays.exponents.shape == (count, 3)
     assert arrays.yaw.shape == (count,)
+
+
+SHAPES = ((3.0, 3.0, 3.0), (1.0, 1.0, 3.0), (1.37, 2.6, 1.5), (2.5, 1.0, 7.25))
+
+
+@pytest.mark.parametrize("exponents", SHAPES)
+def test_the_gradient_from_gamma_s_parts_is_the_gradient_everywhere(exponents):
+    """Also on the axes' ends (u = +-a, v = +-b) and the centre lines (u = 0, v = 0),
+    where u/a is exactly 1, -1 or 0."""
+    a, b, c = 12.0, 7.0, 30.0
+    d, e, f = exponents
+    turn = math.radians(35.0)
+    offsets = [-a, -b, -3.1, 0.0, 2.2, b, a, 19.0]
+    for u in offsets:
+        for v in offsets:
+            for w in (-c, 0.0, 11.0):
+                want = gradient_of(u, v, w, a, b, c, d, e, f, math.cos(turn), math.sin(turn))
+                parts = gamma_parts(u, v, a, b, d, e)
+                terms = gradient_terms(a, b, c, d, e, f, w)
+                got = gradient_of_parts(*parts, *terms, math.cos(turn), math.sin(turn))
+                assert got == want, (u, v, w)

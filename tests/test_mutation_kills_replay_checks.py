@@ -439,6 +439,19 @@ def test_the_replay_failure_names_the_field_that_diverges_first(fresh, tmp_path)
     assert result.detail.startswith(f"x, beam differ; first: x at step {n // 3} (")
 
 
+@pytest.mark.parametrize(
+    "field, offset", [("sun_elevation", 0.01), ("sun_azimuth", -0.02), ("z", 0.5)]
+)
+def test_a_logged_sun_or_height_off_throughout_fails_the_replay(fresh, tmp_path, field, offset):  # noqa: F811
+    """A sun logged wrong at every step (the one ``shadow_flag`` reads, and a viewer draws)
+    or a wrong height: the replay recomputes both and names the field from the first step."""
+    samples = _copy(fresh)
+    samples[field] += offset  # [rad] or [m]
+    result = _check(_rewrite(fresh, tmp_path, samples), "replay")
+    assert result.passed is False
+    assert result.detail.startswith(f"{field} differ; first: {field} at step 0 (")
+
+
 def test_a_path_close_outside_a_building_passes(fresh):  # noqa: F811
     """22 m from the centre of a rounded box of half-axes 20 m: Gamma = 1.1^4, outside."""
     box = Building("box", "superquadric", (100.0, 0.0, 50.0), (20.0, 20.0, 50.0), (2.0,) * 3, 0.0)

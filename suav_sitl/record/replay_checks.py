@@ -25,7 +25,8 @@ with the project's own physics:
 ``replay``
     Flying the logged bank commands (clamped to the logged limit) through
     ``dynamics.fly_step`` from the first logged state reproduces every
-    logged state: position, heading, bank, energy, power and shadow.
+    logged state: position (with its height), heading, bank, energy, power, the sun
+    (elevation and azimuth, the ones ``shadow_flag`` reads) and shadow.
 
 A lockstep flight records every step. A flight in real time over UDP may miss a record; the
 two step-by-step checks then restart after each gap and report the gaps in their detail.
@@ -306,6 +307,7 @@ def check_energy_integral(log: FlightLog) -> CheckResult:
 REPLAY_FIELDS = (
     "x",
     "y",
+    "z",
     "heading",
     "bank",
     "energy",
@@ -315,6 +317,8 @@ REPLAY_FIELDS = (
     "diffuse",
     "reflected",
     "cos_incidence",
+    "sun_elevation",
+    "sun_azimuth",
     "shadow_caster",
 )
 
