@@ -256,7 +256,11 @@ def test_args(module: str, root: Path = ROOT) -> list[str]:
 
 
 def run_tests(module: str) -> int:
-    """The test command of one mutant (run by cosmic-ray in the copy): pytest's exit code."""
+    """The test command of one mutant (run by cosmic-ray in the copy): pytest's exit code.
+    cosmic-ray starts it in a session of its own, whose autogroup would take its share of
+    the CPU at nice 0 from every other session: it yields as the run does."""
+    if os.getsid(0) == os.getpid():
+        yield_to_other_sessions()
     env = dict(os.environ, PYTHONPATH=os.getcwd())
     fresh = None
     if uses_numba(Path(module)):
