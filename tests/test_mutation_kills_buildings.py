@@ -16,25 +16,30 @@ from suav_sitl.buildings import (
     GRID_MAX_CELLS,
     GRID_MIN_BUILDINGS,
     as_arrays,
+    even_power,
     footprint_outline,
     gamma_parts,
     gradient_of,
     gradient_of_parts,
     gradient_terms,
     ground_grid,
+    level_gammas_into,
+    level_gammas_parts_into,
+    vertical_terms_into,
 )
 from suav_sitl.scenario import Building
 
 
 def scattered_city(seed: int, count: int) -> tuple[Building, ...]:
     """``count`` turned superquadrics over a ground 900 m north-south by 300 m east-west,
-    south-west of the origin, so that the grid's x and y ranges differ."""
+    so that the grid's x and y ranges differ, south and east of the origin: its south-most
+    x is not its west-most y, nor its north-most x its east-most y."""
     rng = np.random.default_rng(seed)
     return tuple(
         Building(
             f"b{k}",
             "superquadric",
-            (rng.uniform(-1000.0, -100.0), rng.uniform(-500.0, -200.0), rng.uniform(5.0, 40.0)),
+            (rng.uniform(-1000.0, -100.0), rng.uniform(200.0, 500.0), rng.uniform(5.0, 40.0)),
             (rng.uniform(3.0, 30.0), rng.uniform(3.0, 30.0), rng.uniform(5.0, 40.0)),
             (rng.uniform(1.0, 4.0), rng.uniform(1.0, 4.0), rng.uniform(1.0, 4.0)),
             rng.uniform(-math.pi, math.pi),
@@ -151,3 +156,45 @@ def test_the_gradient_from_gamma_s_parts_is_the_gradient_everywhere(exponents):
                 terms = gradient_terms(a, b, c, d, e, f, w)
                 got = gradient_of_parts(*parts, *terms, math.cos(turn), math.sin(turn))
                 assert got == want, (u, v, w)
+
+
+@pytest.mark.parametrize("half_exponent", range(1, 17))
+def test_integer_exponents_up_to_16_are_repeated_products(half_exponent):
+    """The module's promise: integer exponents as products, not pow (whose last bits differ)."""
+    for u in np.random.default_rng(half_exponent).uniform(-1.3, 1.3, 200):
+        product = u * u
+        for _ in range(half_exponent - 1):
+            product *= u * u
+        assert even_power(u, float(half_exponent)) == product
+
+
+def test_the_level_pass_with_parts_gives_the_level_pass_s_gammas_and_gamma_s_parts():
+    buildings = scattered_city(10, 30)  # d != e throughout
+    geometry = as_arrays(buildings).geometry
+    K = len(buildings)
+    vertical = np.empty(K)
+    vertical_terms_into(25.0, geometry, vertical)
+    rng = np.random.default_rng(10)
+    for x, y in np.c_[rng.uniform(-1000.0, -100.0, 50), rng.uniform(200.0, 500.0, 50)]:
+        want, got, parts = np.empty(K), np.empty(K), np.empty((4, K))
+        lowest = level_gammas_into(x, y, vertical, geometry, want)
+        assert level_gammas_parts_into(x, y, vertical, geometry, got, parts) == lowest
+        assert (got == want).all() and lowest == want.min()
+        for k, b in enumerate(buildings):
+            turn = (math.cos(b.yaw), math.sin(b.yaw))
+            dx, dy = x - b.center[0], y - b.center[1]
+            u, v = dx * turn[0] + dy * turn[1], -dx * turn[1] + dy * turn[0]
+            np.testing.assert_allclose(
+                parts[:, k], gamma_parts(u, v, *b.axes[:2], *b.exponents[:2]), rtol=1e-12
+            )
+
+
+@pytest.mark.parametrize("exponents", SHAPES)
+def test_an_outline_goes_all_the_way_round(exponents):
+    """Its points reach +-a along the building's x axis and +-b along its y axis."""
+    building = Building("b", "superquadric", (30.0, -20.0, 10.0), (14.0, 6.0, 10.0), exponents, 0.6)
+    outline = footprint_outline(building) - building.center[:2]
+    turn = (math.cos(building.yaw), math.sin(building.yaw))
+    u = outline[:, 0] * turn[0] + outline[:, 1] * turn[1]
+    v = -outline[:, 0] * turn[1] + outline[:, 1] * turn[0]
+    np.testing.assert_allclose([u.max(), -u.min(), v.max(), -v.min()], [14.0, 14.0, 6.0, 6.0])
