@@ -505,18 +505,34 @@ def test_a_nan_initial_storage_fails_the_integral(fresh):  # noqa: F811
     assert result.detail.startswith("E_total(0) = nan J")
 
 
-def test_a_step_a_hair_beyond_its_time_slack_is_a_gap_never_time_that_stops():
-    """Whole-nanosecond times 10 ms + 2 ns apart: the difference rounds just past TIME_TOL.
-    Each pair of records is exactly one of one step, a gap or time that does not advance,
-    and only a record earlier than dT - TIME_TOL is the last."""
+def test_each_pair_of_records_is_one_step_a_gap_or_irregular():
+    """Whole-nanosecond times: one step and a gap of whole steps within TIME_TOL; a step a
+    hair beyond it, time that stands still or goes back, and a step between whole numbers
+    of dT are irregular, and each pair is exactly one of the three."""
     from suav_sitl.record.replay_checks import _step_kinds
 
-    t = np.array([0.03, 0.040000002, 0.050000002, 0.060000001, 0.060000001])
-    regular, gap, stuck = _step_kinds(t, 0.01)
-    assert list(regular) == [False, True, True, False]
-    assert list(gap) == [True, False, False, False]
-    assert list(stuck) == [False, False, False, True]
-    assert np.all(regular.astype(int) + gap + stuck == 1)
+    t = np.array([0.03, 0.04, 0.050000001, 0.070000002, 0.080000005, 0.09, 0.09, 0.086, 0.1])
+    regular, gap, irregular = _step_kinds(t, 0.01)
+    assert list(regular) == [True, True, False, False, False, False, False, False]
+    assert list(gap) == [False, False, True, False, False, False, False, False]
+    assert list(irregular) == [False, False, False, True, True, True, True, True]
+    assert np.all(regular.astype(int) + gap + irregular == 1)
+
+
+@pytest.mark.parametrize("name", ["replay", "energy_integral"])
+@pytest.mark.parametrize("fraction", [0.6, 1.5, 1.0 + 1e-7])
+def test_a_record_between_two_steps_is_reported_as_irregular_time(fresh, tmp_path, name, fraction):  # noqa: F811
+    """0.6 or 1.5 dT after the one before, or a hair beyond the slack: not a gap (there is
+    no whole number of records missing), a log the vehicle could not have written."""
+    samples = _copy(fresh)
+    dt = fresh["scenario"].flight.dt
+    k = len(samples["t"]) // 2
+    samples["t"][k + 1 :] += (fraction - 1.0) * dt
+    result = _check(_rewrite(fresh, tmp_path, samples), name)
+    assert result.passed is False
+    elapsed = samples["t"][k + 1] - samples["t"][k]
+    assert f"time steps by {elapsed:.9g} s after step {k} (" in result.detail
+    assert f"not a whole number of dT = {dt:g} s" in result.detail
 
 
 def test_a_climbing_path_is_tested_at_most_its_spacing_apart():

@@ -79,16 +79,31 @@ def _at(t: np.ndarray, k: int) -> str:
 
 
 def _step_kinds(t: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For each pair of consecutive records: one step dT apart, a gap, or not advancing.
+    """For each pair of consecutive records: one step dT apart, a gap of two or more whole
+    steps, or irregular (time that stands still or goes back, or a step that is not a whole
+    number of dT), each within TIME_TOL.
 
     A log flown in real time over a lossy link can miss a record; the checks that follow the
-    flight step by step cannot see through a gap and restart after it, and say so.
+    flight step by step cannot see through a gap and restart after it, and say so. The
+    vehicle's time is its step count times dT, so no record of a flight falls between steps.
     """
-    late = np.diff(t) - dt  # one difference for all three kinds, so that they never overlap
-    regular = np.abs(late) <= TIME_TOL
-    gap = late > TIME_TOL
-    stuck = ~regular & ~gap
-    return regular, gap, stuck
+    elapsed = np.diff(t)
+    steps = np.round(elapsed / dt)
+    # The same test for one step and for a gap, so that the three kinds never overlap.
+    whole = np.abs(elapsed - steps * dt) <= TIME_TOL
+    regular = whole & (steps == 1)
+    gap = whole & (steps >= 2)
+    irregular = ~regular & ~gap
+    return regular, gap, irregular
+
+
+def _irregular_note(irregular: np.ndarray, t: np.ndarray, dt: float) -> str:
+    """Where time first breaks its steps of dT, and how."""
+    k = int(np.flatnonzero(irregular)[0])
+    elapsed = t[k + 1] - t[k]
+    if not elapsed > 0.0:
+        return f"time does not advance after {_at(t, k)}"
+    return f"time steps by {elapsed:.9g} s after {_at(t, k)}, not a whole number of dT = {dt:g} s"
 
 
 def _gap_note(gap: np.ndarray, t: np.ndarray, dt: float) -> str:
@@ -271,7 +286,7 @@ def check_energy_integral(log: FlightLog) -> CheckResult:
     t, energy = samples["t"], samples["energy"]
     net = samples["p_in"] - samples["p_out"]
     dt = scenario.flight.dt
-    regular, gap, stuck = _step_kinds(t, dt)
+    regular, gap, irregular = _step_kinds(t, dt)
     # Logged times are whole nanoseconds: a regular step is dT exactly (eq. 16).
     gain = net[:-1] * dt
     step_error = np.diff(energy) - gain
@@ -281,8 +296,8 @@ def check_energy_integral(log: FlightLog) -> CheckResult:
     # Comparisons are written so that a NaN fails them: a corrupt value is never "close".
     if abs(t[0]) <= TIME_TOL and not abs(energy[0] - initial) <= ABS_TOL:
         problems.append(f"E_total(0) = {energy[0]:.6f} J, not the initial {initial:g} J")
-    if np.any(stuck):
-        problems.append(f"time does not advance after {_at(t, int(np.flatnonzero(stuck)[0]))}")
+    if np.any(irregular):
+        problems.append(_irregular_note(irregular, t, dt))
     bad = np.flatnonzero(regular & ~(np.abs(step_error) <= slack))
     if len(bad):
         k = int(bad[0])
@@ -329,10 +344,9 @@ def check_replay(log: FlightLog) -> CheckResult:
     t = samples["t"]
     n = len(t)
     dt_s = scenario.flight.dt
-    regular, gap, stuck = _step_kinds(t, dt_s)
-    if np.any(stuck):
-        k = int(np.flatnonzero(stuck)[0])
-        return CheckResult(name, False, f"time does not advance after {_at(t, k)}")
+    regular, gap, irregular = _step_kinds(t, dt_s)
+    if np.any(irregular):
+        return CheckResult(name, False, _irregular_note(irregular, t, dt_s))
     # The replay starts from the first logged state, and again after every gap.
     restart = np.concatenate([[True], ~regular])
     sun, sky = dynamics.sun_and_sky(scenario, t)
