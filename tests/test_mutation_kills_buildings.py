@@ -110,13 +110,15 @@ def test_an_outline_has_96_segments_unless_told_otherwise():
     assert footprint_outline(building, n=12).shape == (13, 2)
 
 
-def test_a_city_wider_than_the_grid_s_limit_gets_the_widest_cells_the_limit_allows():
+def test_a_city_wider_than_the_grid_s_limit_gets_as_many_cells_as_the_limit_allows():
     rng = np.random.default_rng(7)
     centers = np.c_[rng.uniform(-20e3, 30e3, 40), rng.uniform(-2e3, 1e3, 40), np.full(40, 20.0)]
     axes = np.c_[rng.uniform(5.0, 15.0, (40, 2)), np.full(40, 20.0)]
     grid_x, grid_y, cell, nx, ny, cell_start, cell_items = ground_grid(centers, axes)
-    assert nx == GRID_MAX_CELLS and ny < GRID_MAX_CELLS
     radius = np.hypot(axes[:, 0], axes[:, 1])
+    span = (centers[:, 0] + radius).max() - (centers[:, 0] - radius).min()
+    assert cell == span / (GRID_MAX_CELLS - 1)  # the cap binds
+    assert GRID_MAX_CELLS - 1 <= nx <= GRID_MAX_CELLS and ny < GRID_MAX_CELLS
     assert grid_x + nx * cell >= (centers[:, 0] + radius).max()
     assert grid_y + ny * cell >= (centers[:, 1] + radius).max()
     assert len(cell_items) >= 40

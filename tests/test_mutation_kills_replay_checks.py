@@ -519,6 +519,15 @@ def test_each_pair_of_records_is_one_step_a_gap_or_irregular():
     assert np.all(regular.astype(int) + gap + irregular == 1)
 
 
+@pytest.mark.parametrize("later", [0.0, 1e-9])
+def test_a_record_again_within_a_nanosecond_is_time_that_does_not_advance(later):
+    from suav_sitl.record.replay_checks import _irregular_note, _step_kinds
+
+    t = np.array([0.0, 0.1, 0.1 + later, 0.2])
+    irregular = _step_kinds(t, 0.1)[2]
+    assert _irregular_note(irregular, t, 0.1) == "time does not advance after step 1 (t = 0.100 s)"
+
+
 @pytest.mark.parametrize("name", ["replay", "energy_integral"])
 @pytest.mark.parametrize("fraction", [0.6, 1.5, 1.0 + 1e-7])
 def test_a_record_between_two_steps_is_reported_as_irregular_time(fresh, tmp_path, name, fraction):  # noqa: F811

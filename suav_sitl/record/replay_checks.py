@@ -101,7 +101,7 @@ def _irregular_note(irregular: np.ndarray, t: np.ndarray, dt: float) -> str:
     """Where time first breaks its steps of dT, and how."""
     k = int(np.flatnonzero(irregular)[0])
     elapsed = t[k + 1] - t[k]
-    if not elapsed > 0.0:
+    if not elapsed > TIME_TOL:  # a record again, to within the slack of a logged time
         return f"time does not advance after {_at(t, k)}"
     return f"time steps by {elapsed:.9g} s after {_at(t, k)}, not a whole number of dT = {dt:g} s"
 
