@@ -4,6 +4,7 @@ outcomes of the mutants of the same source, and none of a changed one."""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -155,7 +156,12 @@ def test_a_session_is_made_anew_until_one_was_made_of_the_present_source(
     (tmp_path / "pkg").mkdir()
     (tmp_path / module).write_text(TINY)
     monkeypatch.setattr(mutation, "ROOT", tmp_path)
-    monkeypatch.setattr(mutation, "_copy_project", lambda work: work.mkdir(exist_ok=True))
+
+    def copy_project(work: Path) -> None:
+        (work / "pkg").mkdir(parents=True, exist_ok=True)
+        shutil.copy2(tmp_path / module, work / module)
+
+    monkeypatch.setattr(mutation, "_copy_project", copy_project)
 
     assert mutation._open_session(work, module, fresh=False)
     (work / "session.sqlite").write_bytes(b"")  # a run whose baseline failed left this
@@ -167,6 +173,11 @@ def test_a_session_is_made_anew_until_one_was_made_of_the_present_source(
     assert mutation._open_session(work, module, fresh=True)
     mutation._stamp_session(work, module)
     (tmp_path / module).write_text(TINY.replace("3", "4"))
+    assert mutation._open_session(work, module, fresh=False)
+
+    # Edited after the copy was made (during its baseline): the stamp is the copy's source.
+    (tmp_path / module).write_text(TINY.replace("3", "5"))
+    mutation._stamp_session(work, module)
     assert mutation._open_session(work, module, fresh=False)
 
 

@@ -14,7 +14,7 @@ What it does, for the module given:
    place) never touch the work tree;
 2. runs the module's tests (``test_args``) once unmutated, which must pass (compiling with
    a fresh numba cache, as a mutant does), and sets the per-mutant timeout to
-   ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline)`` seconds;
+   ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * workers * baseline)`` seconds;
 3. makes a cosmic-ray session (``cosmic-ray init``, then ``cr-filter-operators`` with the
    operators of ``operator_exclusions``) and runs its mutants one at a time, in random
    order, as cosmic-ray's local distributor does; with ``--minutes`` it stops between two
@@ -756,8 +756,9 @@ def _source_digest(module: str) -> str:
 
 
 def _stamp_session(work: Path, module: str) -> None:
-    """Mark the session in ``work`` as made of ``module``'s present source."""
-    (work / "module.sha256").write_text(_source_digest(module))
+    """Mark the session in ``work`` as made of the source of ``module`` in its copy, the one
+    ``cosmic-ray init`` read (the project's may have been edited since the copy was made)."""
+    (work / "module.sha256").write_text(source_sha256((work / module).read_bytes()))
 
 
 def mutate(
@@ -777,7 +778,8 @@ def mutate(
     work = WORK / Path(module).with_suffix("").as_posix().replace("/", ".")
     new = _open_session(work, module, fresh)
     baseline = _baseline(work, module)
-    timeout = round(max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline))
+    # The baseline ran alone; with several workers the mutants share the machine.
+    timeout = round(max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * workers * baseline))
     print(f"{module}: baseline {baseline:.1f} s, timeout {timeout} s", flush=True)
     config = _write_config(work, module, timeout)
     if new:
