@@ -439,6 +439,19 @@ def test_the_replay_failure_names_the_field_that_diverges_first(fresh, tmp_path)
     assert result.detail.startswith(f"x, beam differ; first: x at step {n // 3} (")
 
 
+@pytest.mark.parametrize(
+    "field, offset", [("sun_elevation", 0.01), ("sun_azimuth", -0.02), ("z", 0.5)]
+)
+def test_a_logged_sun_or_height_off_throughout_fails_the_replay(fresh, tmp_path, field, offset):  # noqa: F811
+    """A sun logged wrong at every step (the one ``shadow_flag`` reads, and a viewer draws)
+    or a wrong height: the replay recomputes both and names the field from the first step."""
+    samples = _copy(fresh)
+    samples[field] += offset  # [rad] or [m]
+    result = _check(_rewrite(fresh, tmp_path, samples), "replay")
+    assert result.passed is False
+    assert result.detail.startswith(f"{field} differ; first: {field} at step 0 (")
+
+
 def test_a_path_close_outside_a_building_passes(fresh):  # noqa: F811
     """22 m from the centre of a rounded box of half-axes 20 m: Gamma = 1.1^4, outside."""
     box = Building("box", "superquadric", (100.0, 0.0, 50.0), (20.0, 20.0, 50.0), (2.0,) * 3, 0.0)
@@ -492,18 +505,43 @@ def test_a_nan_initial_storage_fails_the_integral(fresh):  # noqa: F811
     assert result.detail.startswith("E_total(0) = nan J")
 
 
-def test_a_step_a_hair_beyond_its_time_slack_is_a_gap_never_time_that_stops():
-    """Whole-nanosecond times 10 ms + 2 ns apart: the difference rounds just past TIME_TOL.
-    Each pair of records is exactly one of one step, a gap or time that does not advance,
-    and only a record earlier than dT - TIME_TOL is the last."""
+def test_each_pair_of_records_is_one_step_a_gap_or_irregular():
+    """Whole-nanosecond times: one step and a gap of whole steps within TIME_TOL; a step a
+    hair beyond it, time that stands still or goes back, and a step between whole numbers
+    of dT are irregular, and each pair is exactly one of the three."""
     from suav_sitl.record.replay_checks import _step_kinds
 
-    t = np.array([0.03, 0.040000002, 0.050000002, 0.060000001, 0.060000001])
-    regular, gap, stuck = _step_kinds(t, 0.01)
-    assert list(regular) == [False, True, True, False]
-    assert list(gap) == [True, False, False, False]
-    assert list(stuck) == [False, False, False, True]
-    assert np.all(regular.astype(int) + gap + stuck == 1)
+    t = np.array([0.03, 0.04, 0.050000001, 0.070000002, 0.080000005, 0.09, 0.09, 0.086, 0.1])
+    regular, gap, irregular = _step_kinds(t, 0.01)
+    assert list(regular) == [True, True, False, False, False, False, False, False]
+    assert list(gap) == [False, False, True, False, False, False, False, False]
+    assert list(irregular) == [False, False, False, True, True, True, True, True]
+    assert np.all(regular.astype(int) + gap + irregular == 1)
+
+
+@pytest.mark.parametrize("later", [0.0, 1e-9])
+def test_a_record_again_within_a_nanosecond_is_time_that_does_not_advance(later):
+    from suav_sitl.record.replay_checks import _irregular_note, _step_kinds
+
+    t = np.array([0.0, 0.1, 0.1 + later, 0.2])
+    irregular = _step_kinds(t, 0.1)[2]
+    assert _irregular_note(irregular, t, 0.1) == "time does not advance after step 1 (t = 0.100 s)"
+
+
+@pytest.mark.parametrize("name", ["replay", "energy_integral"])
+@pytest.mark.parametrize("fraction", [0.6, 1.5, 1.0 + 1e-7])
+def test_a_record_between_two_steps_is_reported_as_irregular_time(fresh, tmp_path, name, fraction):  # noqa: F811
+    """0.6 or 1.5 dT after the one before, or a hair beyond the slack: not a gap (there is
+    no whole number of records missing), a log the vehicle could not have written."""
+    samples = _copy(fresh)
+    dt = fresh["scenario"].flight.dt
+    k = len(samples["t"]) // 2
+    samples["t"][k + 1 :] += (fraction - 1.0) * dt
+    result = _check(_rewrite(fresh, tmp_path, samples), name)
+    assert result.passed is False
+    elapsed = samples["t"][k + 1] - samples["t"][k]
+    assert f"time steps by {elapsed:.9g} s after step {k} (" in result.detail
+    assert f"not a whole number of dT = {dt:g} s" in result.detail
 
 
 def test_a_climbing_path_is_tested_at_most_its_spacing_apart():

@@ -14,14 +14,15 @@ What it does, for the module given:
    place) never touch the work tree;
 2. runs the module's tests (``test_args``) once unmutated, which must pass (compiling with
    a fresh numba cache, as a mutant does), and sets the per-mutant timeout to
-   ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline)`` seconds;
+   ``max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * workers * baseline)`` seconds;
 3. makes a cosmic-ray session (``cosmic-ray init``, then ``cr-filter-operators`` with the
    operators of ``operator_exclusions``) and runs its mutants one at a time, in random
    order, as cosmic-ray's local distributor does; with ``--minutes`` it stops between two
    mutants when the time is up, and the next run goes on with those left (the session is
    made anew when the module's source has changed, or with ``--fresh``); ``--recheck``
-   first runs the session's survivors again, against the tests as they are now (after
-   tests were written for them);
+   runs the session's survivors again, against the tests as they are now (after tests were
+   written for them): those not listed as equivalent before the mutants not run yet, the
+   listed ones after; ``--workers 2`` runs two mutants at once, each in a copy of its own;
 4. writes ``tools/results/mutation/<module>.json`` (every mutant run and its outcome, and
    the sha256 of the module's source) and ``<module>.md`` (the score and the diff of each
    survivor). A timeout counts as killed, as in cosmic-ray, and is listed apart.
@@ -255,7 +256,11 @@ def test_args(module: str, root: Path = ROOT) -> list[str]:
 
 
 def run_tests(module: str) -> int:
-    """The test command of one mutant (run by cosmic-ray in the copy): pytest's exit code."""
+    """The test command of one mutant (run by cosmic-ray in the copy): pytest's exit code.
+    cosmic-ray starts it in a session of its own, whose autogroup would take its share of
+    the CPU at nice 0 from every other session: it yields as the run does."""
+    if os.getsid(0) == os.getpid():
+        yield_to_other_sessions()
     env = dict(os.environ, PYTHONPATH=os.getcwd())
     fresh = None
     if uses_numba(Path(module)):
@@ -632,12 +637,15 @@ def _resume_recorded(work: Path, module: str) -> int:
     return len(found)
 
 
-def _execute(work: Path, config: Path, module: str, deadline: float | None, recheck: bool) -> None:
+def _execute(
+    work: Path, config: Path, module: str, deadline: float | None, recheck: bool, workers: int = 1
+) -> None:
     """cosmic-ray's local distributor, one mutant at a time, stopping between two mutants
     once ``deadline`` (time.monotonic) has passed; the rest stay pending in the session.
     A mutant inside an annotation of ``module`` is marked skipped, as equivalent, unrun.
-    With ``recheck``, the survivors run again first, against the tests as they are now
-    (those listed as equivalent last)."""
+    With ``recheck``, the survivors run again, against the tests as they are now: those not
+    listed as equivalent first, those listed after the mutants not run yet. With ``workers``
+    above 1, that many mutants run at once, each in a copy of the project of its own."""
     from cosmic_ray.config import load_config
     from cosmic_ray.mutating import mutate_and_test
     from cosmic_ray.work_db import WorkDB, use_db
@@ -660,38 +668,105 @@ def _execute(work: Path, config: Path, module: str, deadline: float | None, rech
                 for item, result in db.completed_work_items
                 if recheck and result.test_outcome == TestOutcome.SURVIVED
             ]
-            # The survivors not listed as equivalent first: a recheck cut short by its
-            # budget has then tried the new tests on those that they were written for.
-            survivors = [item for _, item in sorted(survivors, key=lambda pair: pair[0])]
-            for item in survivors + list(db.pending_work_items):  # random order: a sample
+            # The survivors not listed as equivalent first, then the mutants not run yet,
+            # then the listed survivors: a recheck cut short by its budget has tried the new
+            # tests on the survivors they were written for and on mutants never run before
+            # it spends a whole run of the tests on each mutant believed equivalent.
+            unexplained = [item for is_listed, item in survivors if not is_listed]
+            equivalent = [item for is_listed, item in survivors if is_listed]
+            to_run = []
+            for item in unexplained + list(db.pending_work_items) + equivalent:
                 mutation = item.mutations[0]
                 if in_annotation(spans, mutation.start_pos, mutation.end_pos):
                     skip = WorkResult(WorkerOutcome.SKIPPED, output=EQUIVALENT_ANNOTATION)
                     db.set_result(item.job_id, skip)
-                    continue
-                if deadline is not None and time.monotonic() > deadline:
-                    break
-                result = mutate_and_test(item.mutations, settings.test_command, settings.timeout)
-                db.set_result(item.job_id, result)
+                else:
+                    to_run.append(item)
+            test = (settings.test_command, settings.timeout)
+            if workers == 1:
+                for item in to_run:
+                    if deadline is not None and time.monotonic() > deadline:
+                        break
+                    db.set_result(item.job_id, mutate_and_test(item.mutations, *test))
+            else:
+                _execute_in_copies(work, to_run, test, deadline, workers, db.set_result)
     finally:
         os.chdir(here)
 
 
+def _execute_in_copies(work, items, test, deadline, workers: int, record) -> None:
+    """Run the mutants of ``items`` on ``workers`` processes, each in a copy of ``work`` of
+    its own (cosmic-ray mutates the module in place), handing out one mutant at a time and
+    none once ``deadline`` has passed; ``record(job_id, result)`` as each one ends. A mutant
+    with a numba kernel compiles in a cache of its own, so the copies share nothing."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    context = multiprocessing.get_context("fork")
+    copies = context.SimpleQueue()
+    for index in range(workers):
+        copy = work.with_name(f"{work.name}.worker{index}")
+        shutil.rmtree(copy, ignore_errors=True)
+        shutil.copytree(work, copy, ignore=shutil.ignore_patterns("session.sqlite"))
+        copies.put(str(copy))
+    with ProcessPoolExecutor(workers, context, initializer=_enter_copy, initargs=(copies,)) as pool:
+        queue, running = iter(items), {}
+        while True:
+            while len(running) < workers and (deadline is None or time.monotonic() < deadline):
+                item = next(queue, None)
+                if item is None:
+                    break
+                running[pool.submit(_mutate_and_test, item.mutations, *test)] = item.job_id
+            if not running:
+                return
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                record(running.pop(future), future.result())
+
+
+def _enter_copy(copies) -> None:
+    """A worker's start: work in the next copy of the project nobody has taken."""
+    os.chdir(copies.get())
+
+
+def _mutate_and_test(mutations, test_command: str, timeout: float):
+    """cosmic-ray's run of one mutant, in the worker's copy (a function of this module, so
+    that the worker processes can call it)."""
+    from cosmic_ray.mutating import mutate_and_test
+
+    return mutate_and_test(mutations, test_command, timeout)
+
+
 def _open_session(work: Path, module: str, fresh: bool) -> bool:
     """Copy the project into ``work``; True when a new session must be made there (none yet,
-    or ``module`` changed since it was made)."""
-    digest = source_sha256((ROOT / module).read_bytes())
+    or ``module`` changed since it was made). The stamp of the module's source is written by
+    ``_stamp_session`` once the session is made, so a run that fails before (its baseline,
+    say) leaves no stamp, and the next run makes the session anew."""
     stamp = work / "module.sha256"
-    new = fresh or not stamp.exists() or stamp.read_text() != digest
+    new = fresh or not stamp.exists() or stamp.read_text() != _source_digest(module)
     if new:
         shutil.rmtree(work, ignore_errors=True)
     _copy_project(work)  # over any earlier copy: the module is unmutated again, tests are new
-    stamp.write_text(digest)
     return new
 
 
+def _source_digest(module: str) -> str:
+    """The sha256 of ``module``'s source as it is in the project."""
+    return source_sha256((ROOT / module).read_bytes())
+
+
+def _stamp_session(work: Path, module: str) -> None:
+    """Mark the session in ``work`` as made of the source of ``module`` in its copy, the one
+    ``cosmic-ray init`` read (the project's may have been edited since the copy was made)."""
+    (work / "module.sha256").write_text(source_sha256((work / module).read_bytes()))
+
+
 def mutate(
-    module: str, minutes: float | None = None, fresh: bool = False, recheck: bool = False
+    module: str,
+    minutes: float | None = None,
+    fresh: bool = False,
+    recheck: bool = False,
+    workers: int = 1,
 ) -> dict:
     """Run cosmic-ray over ``module`` (for at most ``minutes``, then the rest of its mutants
     wait for the next run) and write its results; returns the summary."""
@@ -703,16 +778,18 @@ def mutate(
     work = WORK / Path(module).with_suffix("").as_posix().replace("/", ".")
     new = _open_session(work, module, fresh)
     baseline = _baseline(work, module)
-    timeout = round(max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * baseline))
+    # The baseline ran alone; with several workers the mutants share the machine.
+    timeout = round(max(TIMEOUT_FLOOR, TIMEOUT_FACTOR * workers * baseline))
     print(f"{module}: baseline {baseline:.1f} s, timeout {timeout} s", flush=True)
     config = _write_config(work, module, timeout)
     if new:
         _cosmic(work, "cosmic-ray", "init", config.name, "session.sqlite")
         _cosmic(work, "cr-filter-operators", "session.sqlite", config.name)
         (work / "seconds").write_text("0")
+        _stamp_session(work, module)
         if not fresh:
             print(f"{module}: {_resume_recorded(work, module)} results carried over", flush=True)
-    _execute(work, config, module, deadline, recheck)
+    _execute(work, config, module, deadline, recheck, workers)
     seconds = float((work / "seconds").read_text()) + time.monotonic() - start
     (work / "seconds").write_text(str(seconds))
     rows, pending = _mutants(work, module)
@@ -774,7 +851,8 @@ def main() -> None:
     parser.add_argument("--count", action="store_true", help="mutants and equivalents per module")
     parser.add_argument("--summary", action="store_true", help="the committed results' scores")
     parser.add_argument("--fresh", action="store_true", help="start the module's session anew")
-    parser.add_argument("--recheck", action="store_true", help="run the survivors again first")
+    parser.add_argument("--recheck", action="store_true", help="run the survivors again")
+    parser.add_argument("--workers", type=int, default=1, help="mutants run at once (cores)")
     parser.add_argument("--run-tests", metavar="MODULE", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.run_tests:
@@ -791,7 +869,9 @@ def main() -> None:
             print(module, " ".join(test_args(module)))
         return
     yield_to_other_sessions()
-    mutate(args.module, args.minutes, args.fresh, args.recheck)
+    if args.workers < 1:
+        sys.exit(f"--workers {args.workers}: must be at least 1")
+    mutate(args.module, args.minutes, args.fresh, args.recheck, args.workers)
 
 
 if __name__ == "__main__":
