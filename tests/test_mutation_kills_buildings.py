@@ -18,6 +18,8 @@ from suav_sitl.buildings import (
     as_arrays,
     even_power,
     footprint_outline,
+    gamma,
+    gamma_of,
     gamma_parts,
     gradient_of,
     gradient_of_parts,
@@ -200,3 +202,52 @@ def test_an_outline_goes_all_the_way_round(exponents):
     u = outline[:, 0] * turn[0] + outline[:, 1] * turn[1]
     v = -outline[:, 0] * turn[1] + outline[:, 1] * turn[0]
     np.testing.assert_allclose([u.max(), -u.min(), v.max(), -v.min()], [14.0, 14.0, 6.0, 6.0])
+
+
+def turned_reference_gamma(points: np.ndarray, building: Building) -> np.ndarray:
+    """Eq. 1 in plain numpy for one building turned by its yaw."""
+    (x0, y0, z0), (a, b, c), (d, e, f) = building.center, building.axes, building.exponents
+    dx, dy = points[:, 0] - x0, points[:, 1] - y0
+    cos_yaw, sin_yaw = np.cos(building.yaw), np.sin(building.yaw)
+    u, v = dx * cos_yaw + dy * sin_yaw, -dx * sin_yaw + dy * cos_yaw
+    return (u / a) ** (2 * d) + (v / b) ** (2 * e) + ((points[:, 2] - z0) / c) ** (2 * f)
+
+
+@pytest.mark.parametrize("yaw", [1e-9, -1e-9, 2e-10])
+def test_a_building_turned_by_a_hair_is_turned(yaw):
+    """cos(yaw) is exactly 1 for these yaws, sin(yaw) is not 0: only yaw = 0 may skip the
+    turn. The sum of a turned Gamma differs from the unturned one by about 1e-9 of it."""
+    building = Building("b", "superquadric", (5.0, -3.0, 20.0), (10.0, 6.0, 20.0), (1.0, 1.0, 1.0))
+    turned = Building(**{**building.__dict__, "yaw": yaw})
+    points = np.random.default_rng(11).uniform([-60, -60, 0], [60, 60, 40], (300, 3))
+    assert np.cos(yaw) == 1.0
+    want = turned_reference_gamma(points, turned)
+    np.testing.assert_allclose(gamma(points, [turned])[:, 0], want, rtol=1e-13)
+    assert np.abs(want / turned_reference_gamma(points, building) - 1).max() > 1e-11
+
+
+@pytest.mark.parametrize("exponents", SHAPES)
+def test_gamma_of_a_point_in_the_building_s_axes_is_eq_1(exponents):
+    building = Building("b", "superquadric", (5.0, -3.0, 20.0), (10.0, 6.0, 20.0), exponents)
+    points = np.random.default_rng(12).uniform([-60, -60, 0], [60, 60, 40], (200, 3))
+    want = gamma(points, [building])[:, 0]
+    for point, expected in zip(points, want, strict=True):
+        u, v, w = point - np.array(building.center)
+        assert gamma_of(u, v, w, *building.axes, *exponents) == expected
+
+
+@pytest.mark.parametrize("exponents", SHAPES)
+@pytest.mark.parametrize("fraction", [-0.9, -0.3, 0.2, 0.6, 0.95])
+def test_a_cross_section_at_a_height_lies_on_the_surface(exponents, fraction):
+    building = Building("b", "superquadric", (5.0, -3.0, 20.0), (10.0, 6.0, 20.0), exponents, 0.4)
+    height = building.center[2] + fraction * building.axes[2]
+    section = footprint_outline(building, n=48, height=height)
+    assert section.shape == (49, 2)
+    points = np.column_stack([section, np.full(len(section), height)])
+    np.testing.assert_allclose(gamma(points, [building])[:, 0], 1.0, rtol=1e-9)
+
+
+def test_there_is_no_cross_section_at_or_above_the_top_or_at_or_below_the_base():
+    building = Building("b", "superquadric", (5.0, -3.0, 20.0), (10.0, 6.0, 20.0), (2.0,) * 3)
+    for height in (building.top, building.top + 1.0, 0.0, -1.0):
+        assert footprint_outline(building, height=height).shape == (0, 2)
