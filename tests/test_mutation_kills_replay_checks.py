@@ -519,6 +519,21 @@ def test_each_pair_of_records_is_one_step_a_gap_or_irregular():
     assert np.all(regular.astype(int) + gap + irregular == 1)
 
 
+def test_the_time_slack_is_inclusive(monkeypatch):
+    """A dyadic slack, so that a step of dT + slack and a record the slack after the one
+    before are exact: both are at the slack, a step of dT and time that does not advance."""
+    from suav_sitl.record import replay_checks
+
+    slack = 2.0**-30
+    monkeypatch.setattr(replay_checks, "TIME_TOL", slack)
+    t = np.array([0.0, 0.125 + slack, 0.25 + slack, 0.25 + 2 * slack])
+    regular, gap, irregular = replay_checks._step_kinds(t, 0.125)
+    assert list(regular) == [True, True, False] and not gap.any()
+    assert replay_checks._irregular_note(irregular, t, 0.125).startswith(
+        "time does not advance after step 2 ("
+    )
+
+
 @pytest.mark.parametrize("later", [0.0, 1e-9])
 def test_a_record_again_within_a_nanosecond_is_time_that_does_not_advance(later):
     from suav_sitl.record.replay_checks import _irregular_note, _step_kinds
