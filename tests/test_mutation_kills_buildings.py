@@ -251,3 +251,34 @@ def test_there_is_no_cross_section_at_or_above_the_top_or_at_or_below_the_base()
     building = Building("b", "superquadric", (5.0, -3.0, 20.0), (10.0, 6.0, 20.0), (2.0,) * 3)
     for height in (building.top, building.top + 1.0, 0.0, -1.0):
         assert footprint_outline(building, height=height).shape == (0, 2)
+
+
+def test_integer_exponents_above_16_are_powers():
+    """The other side of the bound: n = 17 is u^2 to the power 17 (pow), not 17 products."""
+    for u in np.random.default_rng(17).uniform(-1.3, 1.3, 200):
+        assert even_power(u, 17.0) == (u * u) ** 17.0
+
+
+@pytest.mark.parametrize("exponents", SHAPES)
+def test_an_outline_goes_round_once_and_encloses_the_footprint_s_area(exponents):
+    """The shoelace area of the outline is the superellipse's, 4ab G(1 + 1/2d) G(1 + 1/2e) /
+    G(1 + 1/2d + 1/2e), to within what 96 chords cut off: once round, counter-clockwise in
+    (x north, y east) for a positive turn."""
+    from scipy.special import gamma as gamma_function
+
+    (a, b), (d, e) = (14.0, 6.0), exponents[:2]
+    building = Building("b", "superquadric", (30.0, -20.0, 10.0), (a, b, 10.0), exponents, 0.6)
+    x, y = footprint_outline(building).T
+    area = 0.5 * np.sum(x[:-1] * y[1:] - x[1:] * y[:-1])
+    p, q = 1 / (2 * d), 1 / (2 * e)
+    exact = 4 * a * b * gamma_function(1 + p) * gamma_function(1 + q) / gamma_function(1 + p + q)
+    assert area == pytest.approx(exact, rel=0.02)
+
+
+def test_the_widest_half_axis_and_the_flattest_exponent_may_be_a_b_and_an_e():
+    buildings = (
+        Building("long", "superquadric", (0.0, 0.0, 10.0), (5.0, 40.0, 10.0), (3.0, 1.2, 2.0)),
+        Building("squat", "superquadric", (90.0, 0.0, 10.0), (10.0, 8.0, 10.0), (2.0, 4.0, 2.0)),
+    )
+    geometry = as_arrays(buildings).geometry
+    assert (geometry.widest, geometry.flattest, geometry.highest_roof) == (40.0, 1.2, 20.0)
