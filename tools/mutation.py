@@ -702,6 +702,8 @@ def _execute_in_copies(work, items, test, deadline, workers: int, record) -> Non
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+    from cosmic_ray.mutating import mutate_and_test
+
     context = multiprocessing.get_context("fork")
     copies = context.SimpleQueue()
     for index in range(workers):
@@ -716,7 +718,7 @@ def _execute_in_copies(work, items, test, deadline, workers: int, record) -> Non
                 item = next(queue, None)
                 if item is None:
                     break
-                running[pool.submit(_mutate_and_test, item.mutations, *test)] = item.job_id
+                running[pool.submit(mutate_and_test, item.mutations, *test)] = item.job_id
             if not running:
                 return
             done, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -727,14 +729,6 @@ def _execute_in_copies(work, items, test, deadline, workers: int, record) -> Non
 def _enter_copy(copies) -> None:
     """A worker's start: work in the next copy of the project nobody has taken."""
     os.chdir(copies.get())
-
-
-def _mutate_and_test(mutations, test_command: str, timeout: float):
-    """cosmic-ray's run of one mutant, in the worker's copy (a function of this module, so
-    that the worker processes can call it)."""
-    from cosmic_ray.mutating import mutate_and_test
-
-    return mutate_and_test(mutations, test_command, timeout)
 
 
 def _open_session(work: Path, module: str, fresh: bool) -> bool:
