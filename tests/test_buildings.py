@@ -168,6 +168,7 @@ def test_footprint_outline_lies_on_the_surface(building):
     np.testing.assert_allclose(footprint(points, [building])[:, 0], 1.0, rtol=1e-9)
     height = building.center[2] + 0.6 * building.axes[2]
     section = footprint_outline(building, n=64, height=height)
+    assert section.shape == (65, 2)
     points = np.column_stack([section, np.full(len(section), height)])
     np.testing.assert_allclose(gamma(points, [building])[:, 0], 1.0, rtol=1e-9)
     assert footprint_outline(building, height=building.top + 1.0).shape == (0, 2)

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from test_buildings import turned_reference_gamma
 
 from suav_sitl.buildings import (
     GRID_MAX_CELLS,
@@ -202,15 +203,6 @@ def test_an_outline_goes_all_the_way_round(exponents):
     u = outline[:, 0] * turn[0] + outline[:, 1] * turn[1]
     v = -outline[:, 0] * turn[1] + outline[:, 1] * turn[0]
     np.testing.assert_allclose([u.max(), -u.min(), v.max(), -v.min()], [14.0, 14.0, 6.0, 6.0])
-
-
-def turned_reference_gamma(points: np.ndarray, building: Building) -> np.ndarray:
-    """Eq. 1 in plain numpy for one building turned by its yaw."""
-    (x0, y0, z0), (a, b, c), (d, e, f) = building.center, building.axes, building.exponents
-    dx, dy = points[:, 0] - x0, points[:, 1] - y0
-    cos_yaw, sin_yaw = np.cos(building.yaw), np.sin(building.yaw)
-    u, v = dx * cos_yaw + dy * sin_yaw, -dx * sin_yaw + dy * cos_yaw
-    return (u / a) ** (2 * d) + (v / b) ** (2 * e) + ((points[:, 2] - z0) / c) ** (2 * f)
 
 
 @pytest.mark.parametrize("yaw", [1e-9, -1e-9, 2e-10])

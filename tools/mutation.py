@@ -737,16 +737,12 @@ def _open_session(work: Path, module: str, fresh: bool) -> bool:
     ``_stamp_session`` once the session is made, so a run that fails before (its baseline,
     say) leaves no stamp, and the next run makes the session anew."""
     stamp = work / "module.sha256"
-    new = fresh or not stamp.exists() or stamp.read_text() != _source_digest(module)
+    digest = source_sha256((ROOT / module).read_bytes())
+    new = fresh or not stamp.exists() or stamp.read_text() != digest
     if new:
         shutil.rmtree(work, ignore_errors=True)
     _copy_project(work)  # over any earlier copy: the module is unmutated again, tests are new
     return new
-
-
-def _source_digest(module: str) -> str:
-    """The sha256 of ``module``'s source as it is in the project."""
-    return source_sha256((ROOT / module).read_bytes())
 
 
 def _stamp_session(work: Path, module: str) -> None:
