@@ -12,6 +12,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from suav_sitl import exp_log
 from suav_sitl.buildings import (
     BuildingArrays,
     Geometry,
@@ -83,6 +84,7 @@ class Workspace(NamedTuple):
     mark: np.ndarray  # (K,) int: the visit a building was last seen in
     visit: np.ndarray  # (1,) int: the current visit
     parts: np.ndarray  # (4, K): u/a, v/b, (u/a)^(2d), (v/b)^(2e) of the candidates' Gamma
+    bent: np.ndarray  # (3, K): M_k u of each building taken into account, in ``active`` order
 
 
 @numba.njit(cache=True)
@@ -101,6 +103,7 @@ def workspace(K: int) -> Workspace:
         np.zeros(size, np.int64),
         np.zeros(1, np.int64),
         np.empty((4, size)),
+        np.empty((3, size)),
     )
 
 
@@ -245,25 +248,26 @@ def modulated_flow(x, y, z, ux, uy, uz, params, g: Geometry, influence_ratio, ws
     return _bent_flow(x, y, z, ux, uy, uz, params, False, g, influence_ratio, ws)
 
 
-#: Columns of :func:`reaction_terms_into`'s terms: rho, sigma, cos theta, sin theta, then the
-#: factors of :func:`~suav_sitl.buildings.gradient_terms`.
+#: Rows of :func:`reaction_terms_into`'s terms: rho, sigma, cos theta, sin theta, then the
+#: factors of :func:`~suav_sitl.buildings.gradient_terms`; a row holds one term of every
+#: building, so that the loop over buildings reads each term contiguously.
 TERMS = 7
 
 
 @numba.njit(cache=True)
 def reaction_terms_into(params, z, g: Geometry, out) -> None:
     """(rho_k, sigma_k, cos theta_k, sin theta_k) and the gradient factors at height z [m]
-    (:func:`~suav_sitl.buildings.gradient_terms`) of every building, (K, :data:`TERMS`),
+    (:func:`~suav_sitl.buildings.gradient_terms`) of every building, (:data:`TERMS`, K),
     from a path's ``params`` (3K,): what :func:`prepared_flow` takes, computed once per path.
     """
     center, axes, exponents = g.center, g.axes, g.exponents
-    for k in range(out.shape[0]):
+    for k in range(out.shape[1]):
         theta = params[3 * k + 2]
-        out[k, 0] = params[3 * k]
-        out[k, 1] = params[3 * k + 1]
-        out[k, 2] = math.cos(theta)
-        out[k, 3] = math.sin(theta)
-        out[k, 4], out[k, 5], out[k, 6] = gradient_terms(
+        out[0, k] = params[3 * k]
+        out[1, k] = params[3 * k + 1]
+        out[2, k] = math.cos(theta)
+        out[3, k] = math.sin(theta)
+        out[4, k], out[5, k], out[6, k] = gradient_terms(
             axes[k, 0],
             axes[k, 1],
             axes[k, 2],
@@ -285,7 +289,7 @@ def prepared_flow(x, y, z, ux, uy, uz, terms, g: Geometry, influence_ratio, ws: 
 @numba.njit(cache=True, inline="always")
 def _bent_flow(x, y, z, ux, uy, uz, reaction, prepared, g: Geometry, influence_ratio, ws):
     """The body of :func:`modulated_flow` (``reaction`` its params, ``prepared`` False) and
-    of :func:`prepared_flow` (``reaction`` its (K, 4) terms, ``prepared`` True)."""
+    of :func:`prepared_flow` (``reaction`` its (TERMS, K) terms, ``prepared`` True)."""
     K = g.center.shape[0]
     if K == 0:
         return ux, uy, uz
@@ -299,6 +303,13 @@ def _bent_flow(x, y, z, ux, uy, uz, reaction, prepared, g: Geometry, influence_r
             gammas, ws.candidates, ws.count[0], ws.lowest[0], influence_ratio, ws.active, shifted
         )
     weights_into(shifted, n, ws.weights)
+    if prepared:
+        bent = ws.bent
+        every = influence_ratio == math.inf
+        prepared_terms_into(
+            ux, uy, uz, reaction, ws.parts, gammas, g.cos_yaw, g.sin_yaw, ws.active, n, every, bent
+        )
+        return weighted_sum(ws.weights, bent, n)
     center, axes, exponents = g.center, g.axes, g.exponents
     flow_x, flow_y, flow_z = 0.0, 0.0, 0.0
     for j in range(n):
@@ -306,48 +317,79 @@ def _bent_flow(x, y, z, ux, uy, uz, reaction, prepared, g: Geometry, influence_r
         # buildings.gradient_at(x, y, z, k, g) written out: a compiled call that passes the
         # arrays costs more than the gradient itself (tools/results/bench_planner.md).
         cos_yaw, sin_yaw = g.cos_yaw[k], g.sin_yaw[k]
-        if prepared:
-            parts = ws.parts
-            nx, ny, nz = gradient_of_parts(
-                parts[0, k],
-                parts[1, k],
-                parts[2, k],
-                parts[3, k],
-                reaction[k, 4],
-                reaction[k, 5],
-                reaction[k, 6],
-                cos_yaw,
-                sin_yaw,
-            )
-        else:
-            u, v = turned_offsets(x - center[k, 0], y - center[k, 1], cos_yaw, sin_yaw)
-            nx, ny, nz = gradient_of(
-                u,
-                v,
-                z - center[k, 2],
-                axes[k, 0],
-                axes[k, 1],
-                axes[k, 2],
-                exponents[k, 0],
-                exponents[k, 1],
-                exponents[k, 2],
-                cos_yaw,
-                sin_yaw,
-            )
-        if prepared:
-            rho, sigma = reaction[k, 0], reaction[k, 1]
-            cos_theta, sin_theta = reaction[k, 2], reaction[k, 3]
-        else:
-            rho, sigma, theta = reaction[3 * k], reaction[3 * k + 1], reaction[3 * k + 2]
-            cos_theta, sin_theta = math.cos(theta), math.sin(theta)
+        u, v = turned_offsets(x - center[k, 0], y - center[k, 1], cos_yaw, sin_yaw)
+        nx, ny, nz = gradient_of(
+            u,
+            v,
+            z - center[k, 2],
+            axes[k, 0],
+            axes[k, 1],
+            axes[k, 2],
+            exponents[k, 0],
+            exponents[k, 1],
+            exponents[k, 2],
+            cos_yaw,
+            sin_yaw,
+        )
+        rho, sigma, theta = reaction[3 * k], reaction[3 * k + 1], reaction[3 * k + 2]
         fx, fy, fz = _modulation_term(
-            nx, ny, nz, ux, uy, uz, gammas[k], rho, sigma, cos_theta, sin_theta
+            nx, ny, nz, ux, uy, uz, gammas[k], rho, sigma, math.cos(theta), math.sin(theta)
         )
         w = ws.weights[j]
         flow_x += w * fx
         flow_y += w * fy
         flow_z += w * fz
     return flow_x, flow_y, flow_z
+
+
+@numba.njit(cache=True, inline="always")
+def weighted_sum(weights, bent, n):
+    """sum_j omega_j M_j u (eq. 25) of n buildings' terms ``bent[:, :n]``, added in order."""
+    flow_x, flow_y, flow_z = 0.0, 0.0, 0.0
+    for j in range(n):
+        w = weights[j]
+        flow_x += w * bent[0, j]
+        flow_y += w * bent[1, j]
+        flow_z += w * bent[2, j]
+    return flow_x, flow_y, flow_z
+
+
+@numba.njit(cache=True, inline="always")
+def prepared_terms_into(ux, uy, uz, terms, parts, gammas, cos_yaw, sin_yaw, active, n, every, out):
+    """M_k u (eq. 21) of n buildings into the columns of ``out`` (3, K): buildings 0..n-1
+    if ``every``, else ``active[:n]``; from :func:`reaction_terms_into`'s ``terms`` and the
+    pieces of Gamma in ``parts`` (see :func:`prepared_flow`).
+
+    A loop of its own, with :mod:`suav_sitl.exp_log`'s exp and log, so that LLVM vectorises
+    it over the buildings where the caller is compiled with the numpy error model (a
+    division by zero that may raise keeps a loop scalar); the rollout kernel is.
+    """
+    if every:
+        for k in range(n):
+            _prepared_term_into(ux, uy, uz, terms, parts, gammas, cos_yaw, sin_yaw, k, k, out)
+    else:
+        for j in range(n):
+            k = active[j]
+            _prepared_term_into(ux, uy, uz, terms, parts, gammas, cos_yaw, sin_yaw, k, j, out)
+
+
+@numba.njit(cache=True, inline="always")
+def _prepared_term_into(ux, uy, uz, terms, parts, gammas, cos_yaw, sin_yaw, k, j, out):
+    """M_k u of building k into column j of ``out``."""
+    nx, ny, nz = gradient_of_parts(
+        parts[0, k],
+        parts[1, k],
+        parts[2, k],
+        parts[3, k],
+        terms[4, k],
+        terms[5, k],
+        terms[6, k],
+        cos_yaw[k],
+        sin_yaw[k],
+    )
+    out[0, j], out[1, j], out[2, j] = _modulation_term(
+        nx, ny, nz, ux, uy, uz, gammas[k], terms[0, k], terms[1, k], terms[2, k], terms[3, k]
+    )
 
 
 @numba.njit(cache=True, inline="always")
@@ -366,10 +408,10 @@ def _modulation_term(nx, ny, nz, ux, uy, uz, gamma, rho, sigma, cos_theta, sin_t
     tx, ty, tz = tangent_of(nx, ny, nz, cos_theta, sin_theta)
     t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
     # Gamma^(1/rho) as exp(log(Gamma) / rho): one log for both powers.
-    log_gamma = math.log(gamma)
+    log_gamma = exp_log.log(gamma)
     n_dot_u = nx * ux + ny * uy + nz * uz
-    repulse = n_dot_u / (math.exp(log_gamma / rho) * n_sq)
-    tangent = n_dot_u / (math.exp(log_gamma / sigma) * t_norm * n_norm)
+    repulse = n_dot_u / (exp_log.exp(log_gamma / rho) * n_sq)
+    tangent = n_dot_u / (exp_log.exp(log_gamma / sigma) * t_norm * n_norm)
     return (
         ux - nx * repulse + tx * tangent,
         uy - ny * repulse + ty * tangent,

@@ -273,7 +273,10 @@ def rollout_constants(
     return RolloutConstants(kernel, timeline.track, buildings, timeline)
 
 
-@numba.njit(cache=True)
+# The numpy error model: a division by zero gives inf or nan instead of raising, which lets
+# LLVM vectorise the flow's loop over buildings (flow.prepared_terms_into). No division in
+# the step meets a zero: the arrival radius keeps the goal's distance positive, and Gamma > 1.
+@numba.njit(cache=True, error_model="numpy")
 def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace):
     """Fly one candidate; returns (outcome, n_steps, E_final, E_min, shadow_steps, distance).
 
@@ -284,7 +287,7 @@ def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, 
     energy_min = energy
     shadow_steps = 0
     outcome = STEP_CAP
-    terms = np.empty((g.center.shape[0], TERMS))
+    terms = np.empty((TERMS, g.center.shape[0]))
     reaction_terms_into(params, height, g, terms)
     vertical_terms_into(height, g, ws.vertical)
     gammas_near(x, y, ws.vertical, g, c.influence_ratio, ws)
