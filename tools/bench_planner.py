@@ -33,8 +33,10 @@ REPEATS = 20  # timed batched rollouts of one population
 PLAN_REPEATS = 3  # timed plans per method
 
 #: Run in a fresh process: the import, then the first batched and reference rollouts (the
-#: compiled code a plan calls), each timed; prints the three times [s].
-FIRST_CALLS = """
+#: compiled code a plan calls), each timed; prints the three times [s], then how many AVX2
+#: divisions and square roots (on ymm registers) the kernel's code holds, if this process
+#: compiled it (-1 if it loaded it from the cache, which keeps no assembly).
+FIRST_CALLS = r"""
 import time
 start = time.perf_counter()
 import numpy as np
@@ -49,19 +51,26 @@ rifds.batched_rollout(constants, bounds[:, :1].T)
 batched = time.perf_counter()
 rifds.reference_rollout(scenario, bounds[:, 0], constants.timeline)
 reference = time.perf_counter()
-print(imported - start, batched - imported, reference - batched)
+import re
+from suav_sitl.rifds import rollout
+kernel = rollout._fly_one
+asm = kernel.inspect_asm(kernel.signatures[0]) if kernel.signatures else None
+divisions = len(re.findall(r"vdivpd\s+%ymm", asm)) if asm else -1
+roots = len(re.findall(r"vsqrtpd\s+%ymm", asm)) if asm else -1
+print(imported - start, batched - imported, reference - batched, divisions, roots)
 """
 
 
-def first_calls(cache_dir: str) -> tuple[float, float, float]:
+def first_calls(cache_dir: str) -> tuple[float, float, float, int, int]:
     """(import, first batched rollout, first reference rollout) [s] in a fresh process whose
-    numba cache is ``cache_dir``."""
+    numba cache is ``cache_dir``, and the kernel's vector divisions and roots (see
+    :data:`FIRST_CALLS`)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
     out = subprocess.run(
         [sys.executable, "-c", FIRST_CALLS], env=env, check=True, capture_output=True, text=True
     )
-    imported, batched, reference = (float(v) for v in out.stdout.split())
-    return imported, batched, reference
+    imported, batched, reference, divisions, roots = out.stdout.split()
+    return float(imported), float(batched), float(reference), int(divisions), int(roots)
 
 
 def compile_rows() -> list[str]:
@@ -71,7 +80,7 @@ def compile_rows() -> list[str]:
         cold = first_calls(cache_dir)
         cached = first_calls(cache_dir)
     rows = []
-    for label, (imported, batched, reference) in (
+    for label, (imported, batched, reference, _, _) in (
         ("first process, empty cache (compiles)", cold),
         ("second process, cache from the first", cached),
     ):
@@ -79,6 +88,12 @@ def compile_rows() -> list[str]:
             f"| {label}: import, first batched rollout, first reference rollout | "
             f"{imported:.2f} s, {batched:.2f} s, {reference:.2f} s |"
         )
+    # Whether LLVM vectorised the flow's loop over buildings (flow.prepared_terms_into): a
+    # change elsewhere in the kernel can undo it without changing a number.
+    rows.append(
+        "| the kernel's AVX2 divisions and square roots (`vdivpd`, `vsqrtpd` on ymm) | "
+        f"{cold[3]}, {cold[4]} |"
+    )
     return rows
 
 
@@ -91,6 +106,7 @@ def main() -> None:
     )
     constants = rifds.rollout_constants(scenario)
     rifds.batched_rollout(constants, population[:2])  # compile (or load the cache)
+    rifds.reference_rollout(scenario, population[0], constants.timeline)  # and this one's
 
     times = []
     for _ in range(REPEATS):
@@ -141,7 +157,7 @@ def main() -> None:
             f"| one paper-scale plan, {method} (N 100, T 100, {result.extra['nfev']} evaluations),"
             f" best (median) of {PLAN_REPEATS} | {best:.2f} s ({median:.2f} s) wall |"
         )
-    lines += ["", "Target: at most 10 s per plan on this 2-core machine; goal 3 s.", ""]
+    lines += ["", "Target: at most 10 s per plan on this 2-core machine; goal 1 s (issue 14).", ""]
     if "--no-write" not in sys.argv:
         write_page(RESULTS, lines)
     print("\n".join(lines))

@@ -12,7 +12,6 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from suav_sitl import exp_log
 from suav_sitl.buildings import (
     BuildingArrays,
     Geometry,
@@ -360,9 +359,10 @@ def prepared_terms_into(ux, uy, uz, terms, parts, gammas, cos_yaw, sin_yaw, acti
     if ``every``, else ``active[:n]``; from :func:`reaction_terms_into`'s ``terms`` and the
     pieces of Gamma in ``parts`` (see :func:`prepared_flow`).
 
-    A loop of its own, with :mod:`suav_sitl.exp_log`'s exp and log, so that LLVM vectorises
-    it over the buildings where the caller is compiled with the numpy error model (a
-    division by zero that may raise keeps a loop scalar); the rollout kernel is.
+    A loop of its own, ahead of the weighted sum: the same operations in the same order as
+    :func:`modulated_flow`'s loop, which interleaves them with the sum, and in the rollout
+    kernel about 15 % faster (tools/results/bench_planner.md): the buildings' chains of
+    roots, divisions, log and exps no longer wait on the running sum.
     """
     if every:
         for k in range(n):
@@ -408,10 +408,10 @@ def _modulation_term(nx, ny, nz, ux, uy, uz, gamma, rho, sigma, cos_theta, sin_t
     tx, ty, tz = tangent_of(nx, ny, nz, cos_theta, sin_theta)
     t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
     # Gamma^(1/rho) as exp(log(Gamma) / rho): one log for both powers.
-    log_gamma = exp_log.log(gamma)
+    log_gamma = math.log(gamma)
     n_dot_u = nx * ux + ny * uy + nz * uz
-    repulse = n_dot_u / (exp_log.exp(log_gamma / rho) * n_sq)
-    tangent = n_dot_u / (exp_log.exp(log_gamma / sigma) * t_norm * n_norm)
+    repulse = n_dot_u / (math.exp(log_gamma / rho) * n_sq)
+    tangent = n_dot_u / (math.exp(log_gamma / sigma) * t_norm * n_norm)
     return (
         ux - nx * repulse + tx * tangent,
         uy - ny * repulse + ty * tangent,

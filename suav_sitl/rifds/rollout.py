@@ -273,9 +273,10 @@ def rollout_constants(
     return RolloutConstants(kernel, timeline.track, buildings, timeline)
 
 
-# The numpy error model: a division by zero gives inf or nan instead of raising, which lets
-# LLVM vectorise the flow's loop over buildings (flow.prepared_terms_into). No division in
-# the step meets a zero: the arrival radius keeps the goal's distance positive, and Gamma > 1.
+# The numpy error model: a division by zero gives inf or nan instead of raising, so the step
+# has no zero tests and their branches (11 % of its time, tools/results/bench_planner.md). No
+# division in the step meets a zero: the arrival radius keeps the goal's distance positive,
+# and Gamma > 1 off the buildings.
 @numba.njit(cache=True, error_model="numpy")
 def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace):
     """Fly one candidate; returns (outcome, n_steps, E_final, E_min, shadow_steps, distance).
