@@ -57,12 +57,38 @@ def test_weights_sum_to_one_and_favour_the_nearest_building():
     assert rifds.obstacle_weights(np.array([3.0])) == pytest.approx([1.0])
 
 
+def test_on_a_buildings_surface_its_weight_is_one():
+    assert rifds.obstacle_weights(np.array([1.0, 5.0, 40.0])).tolist() == [1.0, 0.0, 0.0]
+
+
 def test_tangent_is_a_unit_vector_in_the_tangent_plane():
     rng = np.random.default_rng(0)
     for normal, theta in zip(rng.normal(size=(50, 3)), rng.uniform(-np.pi, np.pi, 50), strict=True):
         t = rifds.tangent_vector(normal, theta)
         assert np.linalg.norm(t) == pytest.approx(1.0)
         assert t @ normal == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_flight_over_a_lower_buildings_axis(scenario):
+    """Right above a building's vertical axis the normal is vertical and the tangent frame
+    undefined (docs/paper-corrections.md, eqs. 22-24): the tangent is 0, and a rollout that
+    starts there is finite, the same in the batched kernel and the reference rollout."""
+    assert rifds.tangent_vector(np.array([0.0, 0.0, 2.5]), 0.7).tolist() == [0.0, 0.0, 0.0]
+    start_x, start_y = scenario.flight.start
+    low = Building("low", "cylinder", (start_x, start_y, 20.0), (40.0, 40.0, 20.0), (1, 1, 3))
+    case = scenario.with_changes(buildings=(low, *scenario.buildings))
+    flow = rifds.disturbed_flow(
+        case.flight.start_point, case.flight.goal_point, 20.0, case.buildings, np.ones(3 * 11)
+    )
+    assert np.all(np.isfinite(flow))
+    population = random_population(case, 6, seed=3)
+    constants = rifds.rollout_constants(case)
+    batch = rifds.batched_rollout(constants, population)
+    assert np.all(np.isfinite(batch.energy_final)) and np.all(np.isfinite(batch.goal_distance))
+    for i, params in enumerate(population):
+        reference = rifds.reference_rollout(case, params, constants.timeline)
+        assert (batch.outcome[i], batch.n_steps[i]) == (reference.outcome, reference.n_steps)
+        assert batch.energy_final[i] == pytest.approx(reference.samples["energy"][-1], rel=1e-12)
 
 
 @pytest.mark.parametrize("rho", [2.0, 8.0, 20.0])
@@ -161,6 +187,20 @@ def test_batched_rollout_matches_the_reference(scenario, shadow_rule, wind):
         assert batch.energy_min[i] == pytest.approx(s["energy"].min(), abs=1e-9, rel=1e-9)
         distance = math.hypot(case.flight.goal[0] - s["x"][-1], case.flight.goal[1] - s["y"][-1])
         assert batch.goal_distance[i] == pytest.approx(distance, abs=1e-9)
+
+
+def test_batched_rollout_matches_the_reference_with_an_influence_ratio(scenario):
+    """The kernel's flow over the buildings selected by the ratio (``ws.active``) is the
+    reference's to the last bit."""
+    case = scenario.with_changes(planner=replace(scenario.planner, influence_ratio=3.0))
+    population = random_population(case, 12, seed=8)
+    constants = rifds.rollout_constants(case)
+    batch = rifds.batched_rollout(constants, population)
+    for i, params in enumerate(population):
+        reference = rifds.reference_rollout(case, params, constants.timeline)
+        s = reference.samples
+        assert (batch.outcome[i], batch.n_steps[i]) == (reference.outcome, reference.n_steps)
+        assert (batch.energy_final[i], batch.energy_min[i]) == (s["energy"][-1], s["energy"].min())
 
 
 def test_step_cap_ends_a_rollout(scenario):

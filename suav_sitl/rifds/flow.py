@@ -51,8 +51,14 @@ def tangent_at(nx, ny, nz, theta):
 
 @numba.njit(cache=True, inline="always")
 def tangent_of(nx, ny, nz, cos_theta, sin_theta):
-    """:func:`tangent_at` from cos(theta) and sin(theta), which stay the same along a path."""
+    """:func:`tangent_at` from cos(theta) and sin(theta), which stay the same along a path.
+
+    Where the normal is vertical (right above a building's axis) the frame is undefined,
+    and the tangent is taken as 0 (``docs/paper-corrections.md``, eqs. 22-24).
+    """
     t1_norm = math.sqrt(ny * ny + nx * nx)
+    if t1_norm == 0.0:
+        return 0.0, 0.0, 0.0
     t1x, t1y = ny / t1_norm, -nx / t1_norm
     t2x, t2y, t2z = nx * nz, ny * nz, -(nx * nx) - ny * ny
     t2_norm = math.sqrt(t2x * t2x + t2y * t2y + t2z * t2z)
@@ -118,7 +124,7 @@ def gammas_near(x, y, vertical, g: Geometry, influence_ratio, ws: Workspace) -> 
     ws.lowest[0] = lowest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="python")
 def _gammas_near(
     x, y, vertical, g: Geometry, influence_ratio, gammas, candidates, mark, visit, parts
 ):
@@ -192,7 +198,7 @@ def _gammas_near(
     return count, lowest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="python")
 def select_influential(gammas, candidates, count, lowest, influence_ratio, active, shifted):
     """Of the ``count`` buildings ``candidates`` (Gamma in ``gammas``, the smallest of all
     ``lowest``), those with Gamma - 1 <= ratio (lowest - 1): their number n, their indices
@@ -213,7 +219,11 @@ def select_influential(gammas, candidates, count, lowest, influence_ratio, activ
     return n
 
 
-@numba.njit(cache=True)
+# The numpy error model, whoever compiles it first: with the python one the kernel is 7 %
+# slower (every ratio tests for a zero divisor), and a point on a building's surface
+# (Gamma - 1 = 0) gets its weights instead of a ZeroDivisionError from the unused 0 / 0 of
+# i = k.
+@numba.njit(cache=True, error_model="numpy")
 def weights_into(shifted, n, weights):
     """Weights omega of eq. 20 from Gamma - 1 of n buildings (``shifted[:n]``), normalised
     to sum 1, written to ``weights[:n]``."""
@@ -253,7 +263,7 @@ def modulated_flow(x, y, z, ux, uy, uz, params, g: Geometry, influence_ratio, ws
 TERMS = 7
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="python")
 def reaction_terms_into(params, z, g: Geometry, out) -> None:
     """(rho_k, sigma_k, cos theta_k, sin theta_k) and the gradient factors at height z [m]
     (:func:`~suav_sitl.buildings.gradient_terms`) of every building, (:data:`TERMS`, K),
@@ -411,7 +421,8 @@ def _modulation_term(nx, ny, nz, ux, uy, uz, gamma, rho, sigma, cos_theta, sin_t
     log_gamma = math.log(gamma)
     n_dot_u = nx * ux + ny * uy + nz * uz
     repulse = n_dot_u / (math.exp(log_gamma / rho) * n_sq)
-    tangent = n_dot_u / (math.exp(log_gamma / sigma) * t_norm * n_norm)
+    # No tangent, no tangential term (a vertical normal: see tangent_of).
+    tangent = 0.0 if t_norm == 0.0 else n_dot_u / (math.exp(log_gamma / sigma) * t_norm * n_norm)
     return (
         ux - nx * repulse + tx * tangent,
         uy - ny * repulse + ty * tangent,

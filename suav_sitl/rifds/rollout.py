@@ -274,9 +274,12 @@ def rollout_constants(
 
 
 # The numpy error model: a division by zero gives inf or nan instead of raising, so the step
-# has no zero tests and their branches (11 % of its time, tools/results/bench_planner.md). No
-# division in the step meets a zero: the arrival radius keeps the goal's distance positive,
-# and Gamma > 1 off the buildings.
+# has no zero tests and their branches (tools/results/bench_planner.md). No division in the
+# step meets a zero: the arrival radius keeps the goal's distance positive, Gamma > 1 off the
+# buildings, and a vertical normal has no tangent (flow.tangent_of). A compiled function the
+# kernel calls without inlining takes the kernel's error model if it does not name its own
+# and the kernel compiles it first: flow's name theirs; shadow's and buildings' do not, and
+# every division of theirs is guarded for buildings with positive half-axes.
 @numba.njit(cache=True, error_model="numpy")
 def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace):
     """Fly one candidate; returns (outcome, n_steps, E_final, E_min, shadow_steps, distance).
