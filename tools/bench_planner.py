@@ -55,8 +55,8 @@ import re
 from suav_sitl.rifds import rollout
 kernel = rollout._fly_one
 asm = kernel.inspect_asm(kernel.signatures[0]) if kernel.signatures else None
-divisions = len(re.findall(r"vdivpd\s+%ymm", asm)) if asm else -1
-roots = len(re.findall(r"vsqrtpd\s+%ymm", asm)) if asm else -1
+divisions = len(re.findall(r"vdivpd\b[^\n]*%ymm", asm)) if asm else -1
+roots = len(re.findall(r"vsqrtpd\b[^\n]*%ymm", asm)) if asm else -1
 print(imported - start, batched - imported, reference - batched, divisions, roots)
 """
 
