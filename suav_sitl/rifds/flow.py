@@ -353,7 +353,8 @@ def _bent_flow(x, y, z, ux, uy, uz, reaction, prepared, g: Geometry, influence_r
 
 @numba.njit(cache=True, inline="always")
 def weighted_sum(weights, bent, n):
-    """sum_j omega_j M_j u (eq. 25) of n buildings' terms ``bent[:, :n]``, added in order."""
+    """M_bar u = sum_j omega_j M_j u (eqs. 19 and 25) [m/s] from n buildings' terms
+    ``bent[:, :n]`` and their weights, added in order."""
     flow_x, flow_y, flow_z = 0.0, 0.0, 0.0
     for j in range(n):
         w = weights[j]
