@@ -77,9 +77,9 @@ def test_a_flight_over_a_lower_buildings_axis(scenario):
     start_x, start_y = scenario.flight.start
     low = Building("low", "cylinder", (start_x, start_y, 20.0), (40.0, 40.0, 20.0), (1, 1, 3))
     case = scenario.with_changes(buildings=(low, *scenario.buildings))
-    flow = rifds.disturbed_flow(
-        case.flight.start_point, case.flight.goal_point, 20.0, case.buildings, np.ones(3 * 11)
-    )
+    params = np.ones(3 * len(case.buildings))
+    start, goal = case.flight.start_point, case.flight.goal_point
+    flow = rifds.disturbed_flow(start, goal, case.aircraft.speed, case.buildings, params)
     assert np.all(np.isfinite(flow))
     population = random_population(case, 6, seed=3)
     constants = rifds.rollout_constants(case)
