@@ -124,7 +124,11 @@ def gammas_near(x, y, vertical, g: Geometry, influence_ratio, ws: Workspace) -> 
     ws.lowest[0] = lowest
 
 
-@numba.njit(cache=True, error_model="python")
+# This and the other compiled functions here that the rollout kernel calls without inlining
+# (select_influential, weights_into, reaction_terms_into) keep no reference counts
+# (``_nrt=False``), whoever compiles them first: they allocate nothing and borrow every
+# array from their caller; see rifds.rollout._fly_one.
+@numba.njit(cache=True, error_model="python", _nrt=False)
 def _gammas_near(
     x, y, vertical, g: Geometry, influence_ratio, gammas, candidates, mark, visit, parts
 ):
@@ -198,7 +202,7 @@ def _gammas_near(
     return count, lowest
 
 
-@numba.njit(cache=True, error_model="python")
+@numba.njit(cache=True, error_model="python", _nrt=False)
 def select_influential(gammas, candidates, count, lowest, influence_ratio, active, shifted):
     """Of the ``count`` buildings ``candidates`` (Gamma in ``gammas``, the smallest of all
     ``lowest``), those with Gamma - 1 <= ratio (lowest - 1): their number n, their indices
@@ -223,7 +227,7 @@ def select_influential(gammas, candidates, count, lowest, influence_ratio, activ
 # slower (every ratio tests for a zero divisor), and a point on a building's surface
 # (Gamma - 1 = 0) gets its weights instead of a ZeroDivisionError from the unused 0 / 0 of
 # i = k.
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def weights_into(shifted, n, weights):
     """Weights omega of eq. 20 from Gamma - 1 of n buildings (``shifted[:n]``), normalised
     to sum 1, written to ``weights[:n]``."""
@@ -263,7 +267,7 @@ def modulated_flow(x, y, z, ux, uy, uz, params, g: Geometry, influence_ratio, ws
 TERMS = 7
 
 
-@numba.njit(cache=True, error_model="python")
+@numba.njit(cache=True, error_model="python", _nrt=False)
 def reaction_terms_into(params, z, g: Geometry, out) -> None:
     """(rho_k, sigma_k, cos theta_k, sin theta_k) and the gradient factors at height z [m]
     (:func:`~suav_sitl.buildings.gradient_terms`) of every building, (:data:`TERMS`, K),

@@ -280,18 +280,27 @@ def rollout_constants(
 # kernel calls without inlining takes the kernel's error model if it does not name its own
 # and the kernel compiles it first: flow's name theirs; shadow's and buildings' do not, and
 # every division of theirs is guarded for buildings with positive half-axes.
-@numba.njit(cache=True, error_model="numpy")
-def _fly_one(params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace):
+#
+# No reference counts (numba's private ``_nrt=False``): the kernel allocates nothing, and
+# every array it reads belongs to the caller, so counting references to them buys nothing.
+# With counts, each step took and dropped about 48 references (the inlined functions bind
+# the geometry's and the workspace's arrays afresh), each an atomic operation: 16 % of the
+# step (tools/results/bench_planner.md). The callees that are not inlined take the setting
+# like the error model: flow's name theirs.
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _fly_one(
+    params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace, terms
+):
     """Fly one candidate; returns (outcome, n_steps, E_final, E_min, shadow_steps, distance).
 
-    The same steps as :func:`reference_rollout`, without the records.
+    The same steps as :func:`reference_rollout`, without the records. ``terms`` (TERMS, K)
+    takes the path's reaction terms (:func:`reaction_terms_into`).
     """
     speed, height = c.speed, c.height
     x, y, heading, energy = c.start_x, c.start_y, c.start_heading, c.start_energy
     energy_min = energy
     shadow_steps = 0
     outcome = STEP_CAP
-    terms = np.empty((TERMS, g.center.shape[0]))
     reaction_terms_into(params, height, g, terms)
     vertical_terms_into(height, g, ws.vertical)
     gammas_near(x, y, ws.vertical, g, c.influence_ratio, ws)
@@ -348,7 +357,7 @@ def _fly_population(population, c, track, g, out_int, out_float):
     K = g.center.shape[0]
     for p in numba.prange(population.shape[0]):
         outcome, n_steps, e_final, e_min, shadow_steps, distance = _fly_one(
-            population[p], c, track, g, workspace(K)
+            population[p], c, track, g, workspace(K), np.empty((TERMS, K))
         )
         out_int[p, 0] = outcome
         out_int[p, 1] = n_steps
