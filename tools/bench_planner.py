@@ -34,7 +34,9 @@ PLAN_REPEATS = 3  # timed plans per method
 
 #: Run in a fresh process: the import, then the first batched and reference rollouts (the
 #: compiled code a plan calls), each timed; prints the three times [s], then how many AVX2
-#: divisions and square roots (on ymm registers) the kernel's code holds, if this process
+#: divisions and square roots (on ymm registers) and how many references to the functions
+#: that take and drop a reference count (``NRT_incref``, ``NRT_decref``; 0 when the kernel
+#: keeps none) the kernel's code holds, if this process
 #: compiled it (-1 if it loaded it from the cache, which keeps no assembly).
 FIRST_CALLS = r"""
 import time
@@ -57,20 +59,21 @@ kernel = rollout._fly_one
 asm = kernel.inspect_asm(kernel.signatures[0]) if kernel.signatures else None
 divisions = len(re.findall(r"vdivpd\b[^\n]*%ymm", asm)) if asm else -1
 roots = len(re.findall(r"vsqrtpd\b[^\n]*%ymm", asm)) if asm else -1
-print(imported - start, batched - imported, reference - batched, divisions, roots)
+counts = len(re.findall(r"\$NRT_(?:incref|decref)\b", asm)) if asm else -1
+print(imported - start, batched - imported, reference - batched, divisions, roots, counts)
 """
 
 
-def first_calls(cache_dir: str) -> tuple[float, float, float, int, int]:
+def first_calls(cache_dir: str) -> tuple[float, float, float, int, int, int]:
     """(import, first batched rollout, first reference rollout) [s] in a fresh process whose
-    numba cache is ``cache_dir``, and the kernel's vector divisions and roots (see
-    :data:`FIRST_CALLS`)."""
+    numba cache is ``cache_dir``, and the kernel's vector divisions and roots and its
+    reference-count calls (see :data:`FIRST_CALLS`)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
     out = subprocess.run(
         [sys.executable, "-c", FIRST_CALLS], env=env, check=True, capture_output=True, text=True
     )
-    imported, batched, reference, divisions, roots = out.stdout.split()
-    return float(imported), float(batched), float(reference), int(divisions), int(roots)
+    imported, batched, reference, *counts = out.stdout.split()
+    return float(imported), float(batched), float(reference), *(int(n) for n in counts)
 
 
 def compile_rows() -> list[str]:
@@ -80,7 +83,7 @@ def compile_rows() -> list[str]:
         cold = first_calls(cache_dir)
         cached = first_calls(cache_dir)
     rows = []
-    for label, (imported, batched, reference, _, _) in (
+    for label, (imported, batched, reference, *_) in (
         ("first process, empty cache (compiles)", cold),
         ("second process, cache from the first", cached),
     ):
@@ -93,6 +96,12 @@ def compile_rows() -> list[str]:
     rows.append(
         "| the kernel's AVX2 divisions and square roots (`vdivpd`, `vsqrtpd` on ymm) | "
         f"{cold[3]}, {cold[4]} |"
+    )
+    # Whether the kernel still runs without reference counts (rollout._fly_one, _nrt=False).
+    rows.append(
+        "| the kernel's references to `NRT_incref` and `NRT_decref` (0: it keeps no reference "
+        "counts) | "
+        f"{cold[5]} |"
     )
     return rows
 
