@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -201,6 +204,54 @@ def test_batched_rollout_matches_the_reference_with_an_influence_ratio(scenario)
         s = reference.samples
         assert (batch.outcome[i], batch.n_steps[i]) == (reference.outcome, reference.n_steps)
         assert (batch.energy_final[i], batch.energy_min[i]) == (s["energy"][-1], s["energy"].min())
+
+
+#: Flies populations with numba's allocation statistics on (they must be switched on before
+#: numba is imported, hence a process of its own) and prints, per city, whether the kernel
+#: took the grid's local pass and the arrays allocated and freed meanwhile, after a first
+#: call that loads the compiled code. The cities: the default, Helsinki (a ground grid), and
+#: a lattice of towers with an influence ratio (the local pass).
+COUNT_ALLOCATIONS = """
+from dataclasses import replace
+import numpy as np
+from numba.core.runtime import rtsys
+from suav_sitl import rifds
+from suav_sitl.scenario import Building, default_scenario, embedded_scenario
+default = default_scenario()
+towers = tuple(
+    Building(f"T{i}-{j}", "cuboid", (60.0 * i, 60.0 * j, 100.0), (10.0, 10.0, 100.0), (2, 2, 2))
+    for i in range(-2, 15) for j in range(-2, 15) if 2 <= (i + j) % 17 <= 14
+)
+lattice = default.with_changes(
+    buildings=towers, planner=replace(default.planner, influence_ratio=10.0)
+)
+for case in (default, embedded_scenario("helsinki"), lattice):
+    p = case.planner
+    low = np.tile([p.rho_bounds[0], p.sigma_bounds[0], p.theta_bounds[0]], len(case.buildings))
+    high = np.tile([p.rho_bounds[1], p.sigma_bounds[1], p.theta_bounds[1]], len(case.buildings))
+    population = low + np.random.default_rng(3).random((16, low.size)) * (high - low)
+    constants = rifds.rollout_constants(case)
+    rifds.batched_rollout(constants, population[:1])
+    before = rtsys.get_allocation_stats()
+    for _ in range(3):
+        rifds.batched_rollout(constants, population)
+    after = rtsys.get_allocation_stats()
+    print(int(constants.kernel.local_pass), after.alloc - before.alloc, after.free - before.free)
+"""
+
+
+def test_the_kernel_frees_every_array_it_allocates():
+    """The kernel keeps no reference counts (rollout._fly_one): its caller's arrays must
+    still be freed, each exactly once, with or without a ground grid and the local pass."""
+    env = {**os.environ, "NUMBA_NRT_STATS": "1"}
+    out = subprocess.run(
+        [sys.executable, "-c", COUNT_ALLOCATIONS], env=env, check=True, capture_output=True
+    )
+    rows = [[int(n) for n in line.split()] for line in out.stdout.decode().splitlines()]
+    assert [local_pass for local_pass, _, _ in rows] == [0, 0, 1]
+    for _, allocated, freed in rows:
+        assert allocated >= 3 * 16  # at least a workspace per candidate and call
+        assert freed == allocated
 
 
 def test_step_cap_ends_a_rollout(scenario):
