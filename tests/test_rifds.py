@@ -244,13 +244,16 @@ def test_the_kernel_frees_every_array_it_allocates():
     """The kernel keeps no reference counts (rollout._fly_one): its caller's arrays must
     still be freed, each exactly once, with or without a ground grid and the local pass."""
     env = {**os.environ, "NUMBA_NRT_STATS": "1"}
+    env.pop("NUMBA_DISABLE_JIT", None)
     out = subprocess.run(
-        [sys.executable, "-c", COUNT_ALLOCATIONS], env=env, check=True, capture_output=True
+        [sys.executable, "-c", COUNT_ALLOCATIONS], env=env, capture_output=True, text=True
     )
-    rows = [[int(n) for n in line.split()] for line in out.stdout.decode().splitlines()]
+    assert out.returncode == 0, out.stderr
+    rows = [[int(n) for n in line.split()] for line in out.stdout.splitlines()]
     assert [local_pass for local_pass, _, _ in rows] == [0, 0, 1]
+    per_candidate = len(rifds.Workspace._fields) + 1  # a workspace and the reaction terms
     for _, allocated, freed in rows:
-        assert allocated >= 3 * 16  # at least a workspace per candidate and call
+        assert allocated >= 3 * 16 * per_candidate
         assert freed == allocated
 
 

@@ -34,10 +34,10 @@ PLAN_REPEATS = 3  # timed plans per method
 
 #: Run in a fresh process: the import, then the first batched and reference rollouts (the
 #: compiled code a plan calls), each timed; prints the three times [s], then how many AVX2
-#: divisions and square roots (on ymm registers) and how many references to the functions
-#: that take and drop a reference count (``NRT_incref``, ``NRT_decref``; 0 when the kernel
-#: keeps none) the kernel's code holds, if this process
-#: compiled it (-1 if it loaded it from the cache, which keeps no assembly).
+#: divisions and square roots (on ymm registers) and how many loads of the addresses of
+#: ``NRT_incref`` and ``NRT_decref`` (x86-64 numba calls them through a register; 0 when the
+#: kernel keeps no reference counts) the kernel's code holds, if this process compiled it
+#: (-1 if it loaded it from the cache, which keeps no assembly).
 FIRST_CALLS = r"""
 import time
 start = time.perf_counter()

@@ -127,7 +127,8 @@ def gammas_near(x, y, vertical, g: Geometry, influence_ratio, ws: Workspace) -> 
 # This and the other compiled functions here that the rollout kernel calls without inlining
 # (select_influential, weights_into, reaction_terms_into) keep no reference counts
 # (``_nrt=False``), whoever compiles them first: they allocate nothing and borrow every
-# array from their caller; see rifds.rollout._fly_one.
+# array from their caller (numpy arrays: a list would need the runtime); see
+# rifds.rollout._fly_one.
 @numba.njit(cache=True, error_model="python", _nrt=False)
 def _gammas_near(
     x, y, vertical, g: Geometry, influence_ratio, gammas, candidates, mark, visit, parts

@@ -283,10 +283,11 @@ def rollout_constants(
 #
 # No reference counts (numba's private ``_nrt=False``): the kernel allocates nothing, and
 # every array it reads belongs to the caller, so counting references to them buys nothing.
-# With counts, each step took and dropped about 48 references (the inlined functions bind
-# the geometry's and the workspace's arrays afresh), each an atomic operation: 16 % of the
-# step (tools/results/bench_planner.md). The callees that are not inlined take the setting
-# like the error model: flow's name theirs.
+# With counts, each step took and dropped 48 references (the inlined functions bind the
+# geometry's and the workspace's arrays afresh), each an atomic operation; without them a
+# candidate-step costs about 15 % less (tools/results/bench_planner.md). The callees that
+# are not inlined take the setting like the error model, and numba's cache keeps what their
+# first compile took: flow's name theirs.
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _fly_one(
     params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace, terms
