@@ -212,15 +212,18 @@ def test_batched_rollout_matches_the_reference_with_an_influence_ratio(scenario)
 #: call that loads the compiled code. The cities: the default, Helsinki (a ground grid), and
 #: a lattice of towers with an influence ratio (the local pass).
 COUNT_ALLOCATIONS = """
+import math
 from dataclasses import replace
 import numpy as np
 from numba.core.runtime import rtsys
 from suav_sitl import rifds
 from suav_sitl.scenario import Building, default_scenario, embedded_scenario
 default = default_scenario()
+ends = (default.flight.start, default.flight.goal)
 towers = tuple(
     Building(f"T{i}-{j}", "cuboid", (60.0 * i, 60.0 * j, 100.0), (10.0, 10.0, 100.0), (2, 2, 2))
-    for i in range(-2, 15) for j in range(-2, 15) if 2 <= (i + j) % 17 <= 14
+    for i in range(-2, 15) for j in range(-2, 15)
+    if min(math.dist((60.0 * i, 60.0 * j), end) for end in ends) > 80.0  # clear of both ends
 )
 lattice = default.with_changes(
     buildings=towers, planner=replace(default.planner, influence_ratio=10.0)

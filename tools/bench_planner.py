@@ -67,7 +67,7 @@ print(imported - start, batched - imported, reference - batched, divisions, root
 def first_calls(cache_dir: str) -> tuple[float, float, float, int, int, int]:
     """(import, first batched rollout, first reference rollout) [s] in a fresh process whose
     numba cache is ``cache_dir``, and the kernel's vector divisions and roots and its
-    reference-count calls (see :data:`FIRST_CALLS`)."""
+    references to the reference-count functions (see :data:`FIRST_CALLS`)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
     out = subprocess.run(
         [sys.executable, "-c", FIRST_CALLS], env=env, check=True, capture_output=True, text=True
