@@ -4,13 +4,18 @@ Reports the wall time of the plan, the rollout evaluations per second, and the s
 batched numba rollout over the plain one-candidate reference rollout, measured in the same
 run; and, apart from these warm numbers, what the first call costs in a fresh process: with
 an empty numba cache (cold: compilation) and again in a second process that finds the cache
-the first one wrote. Writes tools/results/bench_planner.md.
+the first one wrote. The CPU time per candidate-step of a single-threaded rollout, the
+measure that the machine's load moves least, is taken in fresh processes, round by round;
+with ``--before TREE`` (another source tree of the project, e.g. a checkout of the commit
+before a change) the two trees alternate, so both see the same machine. Writes
+tools/results/bench_planner.md.
 
-    python tools/bench_planner.py [--no-write]
+    python tools/bench_planner.py [--before TREE] [--rounds 3] [--no-write]
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import statistics
@@ -28,9 +33,86 @@ from suav_sitl import rifds
 from suav_sitl.planner import decision_bounds, plan
 from suav_sitl.scenario import default_scenario
 
-RESULTS = Path(__file__).parent / "results" / "bench_planner.md"
+TOOLS = Path(__file__).resolve().parent
+RESULTS = TOOLS / "results" / "bench_planner.md"
 REPEATS = 20  # timed batched rollouts of one population
 PLAN_REPEATS = 3  # timed plans per method
+CPU_REPEATS = 15  # timed single-threaded rollouts of one population per process
+
+
+def paper_population(scenario) -> np.ndarray:
+    """The benchmark's population: 100 candidates drawn uniformly within the bounds, seed 0."""
+    bounds = np.array(decision_bounds(scenario))
+    draws = np.random.default_rng(0).random((100, len(bounds)))
+    return bounds[:, 0] + draws * np.ptp(bounds, axis=1)
+
+
+#: Run in a fresh process with one numba thread, in the tree under test: the CPU time
+#: (``time.process_time``) per candidate-step of the batched rollout of
+#: :func:`paper_population`, after a call that loads the compiled code; prints the best and
+#: the median of ``argv[2]`` calls [ns]. ``argv[1]`` is this folder, for the population.
+CPU_PER_STEP = r"""
+import statistics, sys, time
+sys.path.insert(0, sys.argv[1])
+from bench_planner import paper_population
+from suav_sitl import rifds
+from suav_sitl.scenario import default_scenario
+scenario = default_scenario()
+population = paper_population(scenario)
+constants = rifds.rollout_constants(scenario)
+steps = int(rifds.batched_rollout(constants, population).n_steps.sum())
+seconds = []
+for _ in range(int(sys.argv[2])):
+    start = time.process_time()
+    rifds.batched_rollout(constants, population)
+    seconds.append(time.process_time() - start)
+print(min(seconds) / steps * 1e9, statistics.median(seconds) / steps * 1e9)
+"""
+
+
+def cpu_per_step(tree: Path) -> tuple[float, float]:
+    """(best, median) CPU ns per candidate-step of a single-threaded rollout, with the
+    package of source tree ``tree`` (see :data:`CPU_PER_STEP`)."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_NUM_THREADS": "1"}
+    out = subprocess.run(
+        [sys.executable, "-c", CPU_PER_STEP, str(TOOLS), str(CPU_REPEATS)],
+        cwd=tree,
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    best, median = out.stdout.split()
+    return float(best), float(median)
+
+
+def cpu_rows(trees: dict[str, Path], rounds: int) -> list[str]:
+    """Table rows: each tree's CPU per candidate-step, one round after another, the trees
+    alternating within a round."""
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
+    for _ in range(rounds):
+        for name, tree in trees.items():
+            results[name].append(cpu_per_step(tree))
+    rows = []
+    for name, values in results.items():
+        rounds_text = ", ".join(f"{best:.0f} ({median:.0f})" for best, median in values)
+        rows.append(
+            f"| CPU per candidate-step, one thread, {name}: best (median) of {CPU_REPEATS}, "
+            f"{rounds} rounds | {rounds_text} ns |"
+        )
+    return rows
+
+
+def commit_of(tree: Path) -> str:
+    """The short hash of ``tree``'s checked-out commit, or "not a git checkout"."""
+    result = subprocess.run(
+        ["git", "-C", str(tree), "log", "-1", "--format=%h"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    return result.stdout.strip() or "not a git checkout"
+
 
 #: Run in a fresh process: the import, then the first batched and reference rollouts (the
 #: compiled code a plan calls), each timed; prints the three times [s], then how many AVX2
@@ -107,12 +189,22 @@ def compile_rows() -> list[str]:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--before", type=Path, default=None, help="another source tree to time alongside"
+    )
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of the CPU measure")
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    args = parser.parse_args()
+    here = TOOLS.parent
+    trees = {f"this tree ({commit_of(here)})": here}
+    if args.before is not None:
+        before = args.before.resolve()
+        trees = {f"before ({commit_of(before)})": before, f"after ({commit_of(here)})": here}
+    per_step = cpu_rows(trees, args.rounds)
     compiled = compile_rows()
     scenario = default_scenario()
-    bounds = np.array(decision_bounds(scenario))
-    population = bounds[:, 0] + np.random.default_rng(0).random((100, len(bounds))) * np.ptp(
-        bounds, axis=1
-    )
+    population = paper_population(scenario)
     constants = rifds.rollout_constants(scenario)
     rifds.batched_rollout(constants, population[:2])  # compile (or load the cache)
     rifds.reference_rollout(scenario, population[0], constants.timeline)  # and this one's
@@ -159,6 +251,7 @@ def main() -> None:
         f"{reference:.1f} s |",
         f"| speed-up of the batched rollout | {reference / batched:.0f}x |",
         f"| evaluations per second (batched) | {len(population) / batched:.0f} |",
+        *per_step,
         *compiled,
     ]
     for method, (best, median, result) in plans.items():
@@ -167,7 +260,7 @@ def main() -> None:
             f" best (median) of {PLAN_REPEATS} | {best:.2f} s ({median:.2f} s) wall |"
         )
     lines += ["", "Target: at most 10 s per plan on this 2-core machine; goal 1 s (issue 14).", ""]
-    if "--no-write" not in sys.argv:
+    if not args.no_write:
         write_page(RESULTS, lines)
     print("\n".join(lines))
 
