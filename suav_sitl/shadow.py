@@ -71,7 +71,7 @@ def _clip_to_box(p, u, low, high, s0, s1):
     return max(s0, ta), min(s1, tb)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="python")
 def ray_meets_footprint(px, py, ux, uy, s0, s1, x0, y0, a, b, d, e):
     """Whether the horizontal segment P + s u, s in [s0, s1], meets the footprint."""
     s0, s1 = _clip_to_box(px, ux, x0 - a, x0 + a, s0, s1)
@@ -135,7 +135,7 @@ def _shades(k, px, py, pz, ux, uy, run_per_rise, g: Geometry) -> bool:
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="python", _nrt=False)
 def _first_caster_in_grid(px, py, pz, ux, uy, run_per_rise, g: Geometry) -> int:
     """The least index of a shading building, from the grid cells the ray's reach covers."""
     if g.highest_roof <= pz:
@@ -157,7 +157,11 @@ def _first_caster_in_grid(px, py, pz, ux, uy, run_per_rise, g: Geometry) -> int:
     return best if best < g.center.shape[0] else -1
 
 
-@numba.njit(cache=True)
+# Inlined: the rollout kernel tests every step, and inlined the test takes the kernel's
+# settings (no reference counts, no zero tests: rifds.rollout._fly_one) whoever compiled it
+# first. The two compiled functions it calls name theirs: the python error model (a zero
+# divisor raises), and for the grid's walk no reference counts (it allocates nothing).
+@numba.njit(cache=True, inline="always")
 def caster_of_point(px, py, pz, sun_north, sun_east, sun_up, g: Geometry) -> int:
     """Index of the first building that shades point P, or -1 (NO_SHADOW).
 
