@@ -278,8 +278,8 @@ def rollout_constants(
 # step meets a zero: the arrival radius keeps the goal's distance positive, Gamma > 1 off the
 # buildings, and a vertical normal has no tangent (flow.tangent_of). A compiled function the
 # kernel calls without inlining takes the kernel's error model if it does not name its own
-# and the kernel compiles it first: flow's name theirs; shadow's and buildings' do not, and
-# every division of theirs is guarded for buildings with positive half-axes.
+# and the kernel compiles it first: flow's and shadow's name theirs; buildings' (the
+# vertical terms, once a path) does not, and its divisions are by positive half-axes.
 #
 # No reference counts (numba's private ``_nrt=False``): the kernel allocates nothing, and
 # every array it reads belongs to the caller, so counting references to them buys nothing.
@@ -287,7 +287,8 @@ def rollout_constants(
 # geometry's and the workspace's arrays afresh), each an atomic operation; without them a
 # candidate-step costs about 15 % less (tools/results/bench_planner.md). The callees that
 # are not inlined take the setting like the error model, and numba's cache keeps what their
-# first compile took: flow's name theirs.
+# first compile took: flow's and shadow's grid walk name theirs (the shadow test itself is
+# inlined); buildings' vertical terms, once a path, take what they are given.
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _fly_one(
     params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace, terms
