@@ -564,14 +564,30 @@ def _read_entries(r: Reader, key: str, read: Callable[[Reader, int], Any]) -> tu
 
 def _even_powers(u: np.ndarray, half_exponents: np.ndarray) -> np.ndarray:
     """u^(2 n) elementwise, the numbers of :func:`suav_sitl.buildings.even_power`: repeated
-    products where n is an integer up to 16, else a power."""
+    products where n is an integer up to 16, else the C library's pow.
+
+    NumPy's own power is vectorised on some processors (AVX-512) and differs there from the
+    C library's in the last bit, so it would not give the kernels' numbers everywhere."""
     u2 = u * u
+    u2, half_exponents = np.broadcast_arrays(u2, half_exponents)
     whole = (half_exponents == np.trunc(half_exponents)) & (half_exponents <= 16)
-    product = u2
+    product = u2.copy()
     for n in range(2, 17):
         product = np.where(whole & (n <= half_exponents), product * u2, product)
-    with np.errstate(over="ignore"):
-        return np.where(whole, product, u2**half_exponents)
+    fractional = ~whole
+    product[fractional] = [
+        _libm_pow(b, e)
+        for b, e in zip(u2[fractional].tolist(), half_exponents[fractional].tolist(), strict=True)
+    ]
+    return product
+
+
+def _libm_pow(base: float, exponent: float) -> float:
+    """base**exponent by the C library, as the compiled kernels compute it (inf on overflow)."""
+    try:
+        return math.pow(base, exponent)
+    except OverflowError:
+        return math.inf
 
 
 def gamma_without_compiling(points: np.ndarray, buildings: tuple[Building, ...]) -> np.ndarray:
@@ -584,7 +600,8 @@ def gamma_without_compiling(points: np.ndarray, buildings: tuple[Building, ...])
     exponents = np.array([b.exponents for b in buildings], dtype=float)
     yaw = np.array([b.yaw for b in buildings], dtype=float)
     offset = np.asarray(points, dtype=float)[:, None, :] - center  # (N, K, 3)
-    cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
+    cos_yaw = np.array([math.cos(a) for a in yaw.tolist()])  # the C library's, as in the
+    sin_yaw = np.array([math.sin(a) for a in yaw.tolist()])  # kernels (see _even_powers)
     u = offset[..., 0] * cos_yaw + offset[..., 1] * sin_yaw  # the building's own axes
     v = -offset[..., 0] * sin_yaw + offset[..., 1] * cos_yaw
     vertical = _even_powers(offset[..., 2] / axes[:, 2], exponents[:, 2])
