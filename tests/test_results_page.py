@@ -35,3 +35,26 @@ def test_the_hand_written_part_survives_every_run(tmp_path):
     text = page.read_text()
     assert text == f"# Bench\n| a | 3 |\n\n{MARKER}\n\n## Findings\nkept\n"
     assert text.count(MARKER) == 1
+
+
+def test_a_page_names_a_tree_by_its_commit(tmp_path):
+    import subprocess
+
+    from results_page import commit_of
+
+    root = Path(__file__).resolve().parent.parent
+    head = subprocess.run(
+        ["git", "-C", str(root), "log", "-1", "--format=%h %s"],
+        capture_output=True,
+        text=True,
+        check=False,
+    ).stdout.strip()
+    if not head:
+        assert commit_of(root) == "not a git checkout"
+        return
+    short_hash, _, subject = head.partition(" ")
+    assert commit_of(root) == short_hash
+    labelled = commit_of(root, subject=True)
+    assert labelled.startswith(f"{short_hash} ") and len(labelled) <= 70
+    assert subject.startswith(labelled[len(short_hash) + 1 :].removesuffix("..."))
+    assert commit_of(tmp_path) == "not a git checkout"

@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from results_page import write_page
+from results_page import commit_of, write_page
 
 HERE = Path(__file__).resolve().parent.parent
 RESULTS = HERE / "tools" / "results" / "bench_cli.md"
@@ -70,17 +70,6 @@ def run_once(tree: Path, argv: list[str]) -> float:
             check=True,
         )
         return time.perf_counter() - start
-
-
-def commit_of(tree: Path) -> str:
-    result = subprocess.run(
-        ["git", "-C", str(tree), "log", "-1", "--format=%h %s"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    line = result.stdout.strip() or "unknown commit"
-    return line if len(line) <= 70 else line[:67] + "..."
 
 
 def measure(
@@ -148,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(rows))
     if args.no_write:
         return 0
-    labels = {name: commit_of(tree) for name, tree in trees.items()}
+    labels = {name: commit_of(tree, subject=True) for name, tree in trees.items()}
     if args.before_label:
         labels["before"] = args.before_label
     described = "; ".join(f"{name}: {label}" for name, label in labels.items())

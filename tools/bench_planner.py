@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
-from results_page import write_page
+from results_page import commit_of, write_page
 
 from suav_sitl import rifds
 from suav_sitl.planner import decision_bounds, plan
@@ -101,17 +101,6 @@ def cpu_rows(trees: dict[str, Path], rounds: int) -> list[str]:
             f"{rounds} rounds | {rounds_text} ns |"
         )
     return rows
-
-
-def commit_of(tree: Path) -> str:
-    """The short hash of ``tree``'s checked-out commit, or "not a git checkout"."""
-    result = subprocess.run(
-        ["git", "-C", str(tree), "log", "-1", "--format=%h"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    return result.stdout.strip() or "not a git checkout"
 
 
 #: Run in a fresh process: the import, then the first batched and reference rollouts (the

@@ -9,6 +9,7 @@ table, so a run never loses what was written.
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 MARKER = (
@@ -26,3 +27,16 @@ def write_page(path: Path, lines: list[str]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     top = "\n".join(lines).rstrip("\n")
     path.write_text(f"{top}\n\n{MARKER}{kept.rstrip()}\n", encoding="utf-8")
+
+
+def commit_of(tree: Path, subject: bool = False) -> str:
+    """The short hash of ``tree``'s checked-out commit, with its subject (cut to 70
+    characters) if ``subject``: how a page names the trees it measured."""
+    result = subprocess.run(
+        ["git", "-C", str(tree), "log", "-1", "--format=%h %s" if subject else "--format=%h"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    line = result.stdout.strip() or "not a git checkout"
+    return line if len(line) <= 70 else line[:67] + "..."
