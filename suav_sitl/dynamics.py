@@ -56,7 +56,12 @@ def bank_for_turn_rate(rate, speed):
 @physics_ufunc("float64(float64)")
 def wrap_angle(angle):
     """Wrap an angle difference into (-pi, pi] (Remark 3)."""
-    wrapped = (angle + math.pi) % (2 * math.pi) - math.pi
+    shifted = angle + math.pi
+    # Only outside (0, 2 pi) does the modulo change the number: inside, a step's turn, the
+    # compiled code skips the C library's fmod, 2-3 % of a rollout's time.
+    if not 0.0 < shifted < 2 * math.pi:
+        shifted = shifted % (2 * math.pi)
+    wrapped = shifted - math.pi
     return math.pi if wrapped == -math.pi else wrapped
 
 
@@ -86,6 +91,8 @@ def heading_for_course(course, speed, wind_north, wind_east):
     right of the track): psi = chi - asin(w_x / V), the crab angle. In still air psi = chi.
     Speed and wind [m/s]; the crosswind must stay below the airspeed.
     """
+    if wind_north == 0.0 and wind_east == 0.0:
+        return course  # still air: no crab angle, and no sine, cosine and arcsine a step
     crosswind = -wind_north * math.sin(course) + wind_east * math.cos(course)
     return course - math.asin(crosswind / speed)
 
