@@ -119,6 +119,13 @@ def _shades(k, px, py, pz, ux, uy, run_per_rise, g: Geometry) -> bool:
     point_u, point_v = turned_offsets(px, py, c, s)
     ray_u, ray_v = turned_offsets(ux, uy, c, s)
     center_u, center_v = turned_offsets(center[k, 0], center[k, 1], c, s)
+    # The footprint test's first step, here too: most rays miss the bounding box, and
+    # inlined the miss costs no call (ray_meets_footprint repeats it, to the same numbers).
+    a, b = axes[k, 0], axes[k, 1]
+    low, high = _clip_to_box(point_u, ray_u, center_u - a, center_u + a, s0, s1)
+    low, high = _clip_to_box(point_v, ray_v, center_v - b, center_v + b, low, high)
+    if low > high:
+        return False
     return ray_meets_footprint(
         point_u,
         point_v,
