@@ -571,13 +571,13 @@ def _even_powers(u: np.ndarray, half_exponents: np.ndarray) -> np.ndarray:
     u2 = u * u
     u2, half_exponents = np.broadcast_arrays(u2, half_exponents)
     whole = (half_exponents == np.trunc(half_exponents)) & (half_exponents <= 16)
-    product = u2.copy()
-    for n in range(2, 17):
+    product = u2
+    for n in range(2, 17):  # np.where makes a new array: product is never u2 after it
         product = np.where(whole & (n <= half_exponents), product * u2, product)
-    fractional = ~whole
-    product[fractional] = [
+    by_pow = ~whole
+    product[by_pow] = [
         _libm_pow(b, e)
-        for b, e in zip(u2[fractional].tolist(), half_exponents[fractional].tolist(), strict=True)
+        for b, e in zip(u2[by_pow].tolist(), half_exponents[by_pow].tolist(), strict=True)
     ]
     return product
 
@@ -600,8 +600,7 @@ def gamma_without_compiling(points: np.ndarray, buildings: tuple[Building, ...])
     exponents = np.array([b.exponents for b in buildings], dtype=float)
     yaw = np.array([b.yaw for b in buildings], dtype=float)
     offset = np.asarray(points, dtype=float)[:, None, :] - center  # (N, K, 3)
-    cos_yaw = np.array([math.cos(a) for a in yaw.tolist()])  # the C library's, as in the
-    sin_yaw = np.array([math.sin(a) for a in yaw.tolist()])  # kernels (see _even_powers)
+    cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)  # as BuildingArrays.geometry computes them
     u = offset[..., 0] * cos_yaw + offset[..., 1] * sin_yaw  # the building's own axes
     v = -offset[..., 0] * sin_yaw + offset[..., 1] * cos_yaw
     vertical = _even_powers(offset[..., 2] / axes[:, 2], exponents[:, 2])

@@ -61,12 +61,10 @@ def test_the_wrap_gives_pi_for_minus_pi_and_every_odd_multiple():
     np.testing.assert_allclose(np.sin(wrapped), np.sin(angles), atol=1e-12)
 
 
-# A wind of exactly 1 m/s along one axis too (still air, both components zero, is
-# tests/test_wind.py's).
 def test_the_wrap_has_the_modulos_numbers_to_the_last_bit():
     # The wrap skips the modulo where it changes nothing; Python's float modulo is the
     # reference (the C library's fmod, with the sign of the divisor).
-    near = [k * math.pi for k in range(-6, 7)] + [0.0, -0.0, 2 * math.pi - math.pi]
+    near = [k * math.pi for k in range(-6, 7)] + [0.0, -0.0]
     near += [math.nextafter(a, d) for a in near for d in (-math.inf, math.inf)]
     angles = np.concatenate([near, np.random.default_rng(3).uniform(-40.0, 40.0, 20000)])
     shifted = [(a + math.pi) % (2 * math.pi) - math.pi for a in angles.tolist()]
@@ -76,6 +74,8 @@ def test_the_wrap_has_the_modulos_numbers_to_the_last_bit():
     assert [float(dynamics.wrap_angle(a)) for a in near] == expected[: len(near)].tolist()
 
 
+# A wind of exactly 1 m/s along one axis too (still air, both components zero, is
+# tests/test_wind.py's).
 @pytest.mark.parametrize(
     "wind_north, wind_east",
     [(3.0, 0.0), (0.0, -4.0), (-5.0, 6.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)],

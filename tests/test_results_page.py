@@ -37,7 +37,7 @@ def test_the_hand_written_part_survives_every_run(tmp_path):
     assert text.count(MARKER) == 1
 
 
-def test_a_page_names_a_tree_by_its_commit(tmp_path):
+def test_a_page_names_a_tree_by_its_commit(tmp_path, monkeypatch):
     import subprocess
 
     from results_page import commit_of
@@ -57,4 +57,6 @@ def test_a_page_names_a_tree_by_its_commit(tmp_path):
     labelled = commit_of(root, subject=True)
     assert labelled.startswith(f"{short_hash} ") and len(labelled) <= 70
     assert subject.startswith(labelled[len(short_hash) + 1 :].removesuffix("..."))
+    # git looks no higher than tmp_path's parent, wherever the temporary folders are
+    monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path.parent))
     assert commit_of(tmp_path) == "not a git checkout"

@@ -104,11 +104,11 @@ def cpu_rows(trees: dict[str, Path], rounds: int) -> list[str]:
 
 
 #: Run in a fresh process: the import, then the first batched and reference rollouts (the
-#: compiled code a plan calls), each timed; prints the three times [s], then how many AVX2
-#: divisions and square roots (on ymm registers) and how many loads of the addresses of
-#: ``NRT_incref`` and ``NRT_decref`` (x86-64 numba calls them through a register; 0 when the
-#: kernel keeps no reference counts) the kernel's code holds, if this process compiled it
-#: (-1 if it loaded it from the cache, which keeps no assembly).
+#: compiled code a plan calls), each timed; prints the three times [s], then how many vector
+#: divisions and square roots (on ymm or zmm registers, AVX2 or AVX-512) and how many
+#: instructions that name ``NRT_incref`` or ``NRT_decref`` (a call, or the load of the address
+#: numba calls through; 0 when the kernel keeps no reference counts) the kernel's code holds,
+#: if this process compiled it (-1 if it loaded it from the cache, which keeps no assembly).
 FIRST_CALLS = r"""
 import time
 start = time.perf_counter()
@@ -128,9 +128,11 @@ import re
 from suav_sitl.rifds import rollout
 kernel = rollout._fly_one
 asm = kernel.inspect_asm(kernel.signatures[0]) if kernel.signatures else None
-divisions = len(re.findall(r"vdivpd\b[^\n]*%ymm", asm)) if asm else -1
-roots = len(re.findall(r"vsqrtpd\b[^\n]*%ymm", asm)) if asm else -1
-counts = len(re.findall(r"\$NRT_(?:incref|decref)\b", asm)) if asm else -1
+divisions = len(re.findall(r"vdivpd\b[^\n]*%[yz]mm", asm)) if asm else -1
+roots = len(re.findall(r"vsqrtpd\b[^\n]*%[yz]mm", asm)) if asm else -1
+# Instruction lines only: not the labels, directives and comments of a definition.
+naming_nrt = r"^[ \t]+[^.#\s][^\n]*\bNRT_(?:incref|decref)\b"
+counts = len(re.findall(naming_nrt, asm, re.MULTILINE)) if asm else -1
 print(imported - start, batched - imported, reference - batched, divisions, roots, counts)
 """
 
@@ -165,7 +167,7 @@ def compile_rows() -> list[str]:
     # Whether LLVM vectorised the flow's loop over buildings (flow.prepared_terms_into): a
     # change elsewhere in the kernel can undo it without changing a number.
     rows.append(
-        "| the kernel's AVX2 divisions and square roots (`vdivpd`, `vsqrtpd` on ymm) | "
+        "| the kernel's vector divisions and square roots (`vdivpd`, `vsqrtpd` on ymm or zmm) | "
         f"{cold[3]}, {cold[4]} |"
     )
     # Whether the kernel still runs without reference counts (rollout._fly_one, _nrt=False).

@@ -32,11 +32,14 @@ def write_page(path: Path, lines: list[str]) -> None:
 def commit_of(tree: Path, subject: bool = False) -> str:
     """The short hash of ``tree``'s checked-out commit, with its subject (cut to 70
     characters) if ``subject``: how a page names the trees it measured."""
-    result = subprocess.run(
-        ["git", "-C", str(tree), "log", "-1", "--format=%h %s" if subject else "--format=%h"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    try:
+        result = subprocess.run(
+            ["git", "-C", str(tree), "log", "-1", "--format=%h %s" if subject else "--format=%h"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+    except OSError:  # no git on this machine
+        return "not a git checkout"
     line = result.stdout.strip() or "not a git checkout"
     return line if len(line) <= 70 else line[:67] + "..."

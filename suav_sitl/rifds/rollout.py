@@ -288,7 +288,8 @@ def rollout_constants(
 # candidate-step costs about 15 % less (tools/results/bench_planner.md). The callees that
 # are not inlined take the setting like the error model, and numba's cache keeps what their
 # first compile took: flow's and shadow's grid walk name theirs (the shadow test itself is
-# inlined); buildings' vertical terms, once a path, take what they are given.
+# inlined; the footprint test it calls takes scalars only, and nothing to count); buildings'
+# vertical terms, once a path, take what they are given.
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _fly_one(
     params, c: KernelConstants, track: dynamics.SkyTrack, g: Geometry, ws: Workspace, terms
