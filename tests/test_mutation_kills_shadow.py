@@ -420,3 +420,46 @@ def test_a_grid_of_small_obstacles_finds_the_same_casters_as_the_loop():
         expected = np.array([caster_of_point(*p, *sun.direction, loop) for p in points])
         assert 0.02 < np.mean(expected >= 0) < 0.95
         np.testing.assert_array_equal(shadow_caster(points, sun, posts), expected)
+
+
+def test_a_low_wide_building_shades_where_a_march_along_the_ray_meets_it():
+    # Footprints far wider and longer than the building is high, turned: the test of each
+    # building must clip the ray to the footprint's own box, not to one of its height.
+    # Reference: the footprint function marched along the ray's stretch between the base's
+    # and the roof's heights; decided where a sample is inside, or all are outside, by a margin.
+    rng = np.random.default_rng(11)
+    for axes, exponents, yaw in (
+        ((12.0, 45.0, 3.0), (2.0, 2.0, 2.0), 0.4),
+        ((40.0, 10.0, 2.5), (1.0, 3.0, 1.0), -1.1),
+        ((30.0, 30.0, 4.0), (1.25, 1.25, 2.0), 2.5),
+    ):
+        building = Building("w", "superquadric", (5.0, -8.0, axes[2]), axes, exponents, yaw)
+        g = as_arrays([building]).geometry
+        c, s = np.cos(yaw), np.sin(yaw)
+        decided = []
+        for _ in range(300):
+            px, py = rng.uniform(-60.0, 60.0, 2)
+            pz = rng.uniform(0.0, 0.9 * building.top)
+            elevation, azimuth = rng.uniform(0.15, 0.6), rng.uniform(-np.pi, np.pi)
+            sun = (
+                np.cos(elevation) * np.cos(azimuth),
+                np.cos(elevation) * np.sin(azimuth),
+                np.sin(elevation),
+            )
+            run_per_rise = np.cos(elevation) / np.sin(elevation)
+            reach = np.linspace(0.0, (building.top - pz) * run_per_rise, 20001)
+            dx = px + reach * np.cos(azimuth) - 5.0
+            dy = py + reach * np.sin(azimuth) + 8.0
+            u, v = dx * c + dy * s, -dx * s + dy * c
+            footprint = np.abs(u / axes[0]) ** (2 * exponents[0]) + np.abs(v / axes[1]) ** (
+                2 * exponents[1]
+            )
+            if footprint.min() < 1.0 - 1e-3:
+                expected = 0
+            elif footprint.min() > 1.0 + 1e-3:
+                expected = NO_SHADOW
+            else:
+                continue
+            decided.append(expected)
+            assert caster_of_point(px, py, pz, *sun, g) == expected, (axes, px, py, pz, sun)
+        assert len(decided) > 250 and decided.count(0) > 30 and decided.count(NO_SHADOW) > 30
