@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from suav_sitl.commands.fly import _RecorderObserver
+from suav_sitl.commands.fly import DELIVER_STEPS, _RecorderObserver
 from suav_sitl.flight_record import FIELDS
 from suav_sitl.record.sample_flight import example_plan
 from suav_sitl.sitl.ground import MavlinkEvent
@@ -71,6 +71,27 @@ def test_received_frames_wait_for_the_next_send_and_keep_their_order():
     ]
 
 
+def test_in_flight_the_steps_are_delivered_in_batches_after_a_send():
+    observer, recorder = _observer()
+    observer.on_flight_start(PLAN, {"first_step": 0})
+    for k in range(2 * DELIVER_STEPS + 1):
+        observer.on_mavlink(_event("tx", "SET_ATTITUDE_TARGET", k * DT))
+        if k == DELIVER_STEPS:  # the send after the batch's last step delivers it
+            assert [c[0] for c in recorder.calls].count("step") == DELIVER_STEPS
+            assert recorder.calls[-1] == ("drain",)
+        observer.on_telemetry(_state(k * DT))
+        observer.on_mavlink(_event("rx", "ATTITUDE", k * DT))
+        if k < DELIVER_STEPS:
+            assert recorder.calls == []
+    assert recorder.calls.count(("drain",)) == 2
+    observer.close()
+    kinds = [c[0] for c in recorder.calls]
+    assert kinds.count("step") == 2 * DELIVER_STEPS + 1
+    assert kinds.count("frame") == 2 * (2 * DELIVER_STEPS + 1)
+    steps = [c[1] for c in recorder.calls if c[0] == "step"]
+    assert steps == pytest.approx([k * DT for k in range(2 * DELIVER_STEPS + 1)], abs=1e-12)
+
+
 def test_times_are_taken_when_the_frame_comes_not_when_it_is_recorded():
     observer, recorder = _observer()
     observer.on_mavlink(_event("rx", "HEARTBEAT", 5.0))  # before the flight: t0 = 0
@@ -78,6 +99,7 @@ def test_times_are_taken_when_the_frame_comes_not_when_it_is_recorded():
     observer.on_mavlink(_event("rx", "ATTITUDE", 5.0))
     observer.on_mavlink(_event("rx", "ATTITUDE", math.nan))
     observer.on_mavlink(_event("tx", "SET_ATTITUDE_TARGET", 2.0))
+    observer.on_flight_end(None)  # t0 = 3 s still: it is the frames' own
     times = [call[1] for call in recorder.calls if call[0] == "frame"]
     assert times == [5.0, 5.0 - 30 * DT, 0.0, 0.0]  # NaN and before t0: clamped to 0
 

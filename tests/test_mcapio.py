@@ -9,7 +9,26 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from suav_sitl.record.layout import Bytes, Double, Layout, encode_rows, string_table
 from suav_sitl.record.mcapio import ChunkedWriter
+
+#: Three messages per row: its two byte strings, then its value as a double.
+_ROW = Layout([[Bytes(0)], [Bytes(1)], [b"v", Double("v")]], ("v",))
+_TAIL = Layout([[b"tail"]], ())
+
+
+def _add_rows(writer, layout, channels, sequences, log_times, values, strings=None) -> None:
+    encoded = encode_rows(
+        layout,
+        np.asarray(values, dtype=np.float64).reshape(len(log_times), -1),
+        np.array(log_times, dtype=np.int64),
+        np.array(channels, dtype=np.int64),
+        np.array([sequences[c] for c in channels], dtype=np.int64),
+        strings=None if strings is None else string_table(strings),
+    )
+    writer.add_records(encoded, channels, log_times)
+    for channel in channels:
+        sequences[channel] += len(log_times)
 
 
 def _write(compress_in_thread: bool, compression: str = "zstd") -> bytes:
@@ -24,13 +43,13 @@ def _write(compress_in_thread: bool, compression: str = "zstd") -> bytes:
     channels = tuple(writer.register_channel(f"/c{k}", "json", schema) for k in range(3))
     sequences = dict.fromkeys(channels, 0)
     for step in range(400):
-        payloads = [rng.bytes(int(rng.integers(1, 60))) for _ in channels]
-        writer.add_step(channels, sequences, 1000 * step, payloads)
+        payloads = (rng.bytes(int(rng.integers(1, 60))), rng.bytes(int(rng.integers(1, 60))))
+        _add_rows(writer, _ROW, channels, sequences, [1000 * step], [step], [payloads])
         if step % 97 == 0:
             writer.add_metadata(f"m{step}", {"step": str(step)})
         if step % 50 == 0:
             writer.flush()  # a chunk closed by time, as the recorder's flush_interval does
-    writer.add_messages(channels[0], [(10**6 + k, b"tail") for k in range(30)], sequences[1])
+    _add_rows(writer, _TAIL, channels[:1], sequences, [10**6 + k for k in range(30)], [])
     writer.finish()
     return stream.getvalue()
 
@@ -46,6 +65,12 @@ def test_compressing_in_a_thread_writes_the_same_file(compression):
     assert [m.name for m in reader.iter_metadata()] == [f"m{k}" for k in range(0, 400, 97)]
     messages = list(reader.iter_messages())
     assert len(messages) == 3 * 400 + 30
+    first = [m for _, c, m in messages if c.topic == "/c0"]
+    assert [m.sequence for m in first] == list(range(430))
+    assert [m.log_time for m in first[-30:]] == [10**6 + k for k in range(30)]
+    assert {bytes(m.data) for m in first[-30:]} == {b"tail"}
+    third = [m for _, c, m in messages if c.topic == "/c2"]
+    assert [m.data for m in third[:2]] == [b"v" + np.float64(k).tobytes() for k in range(2)]
 
 
 def test_a_chunk_reaches_the_stream_once_compressed():

@@ -178,18 +178,24 @@ def _tlog(args: argparse.Namespace):
     return TlogWriter(args.tlog)
 
 
+#: In flight, what the vehicle sends is recorded once this many steps are held: the
+#: recorder encodes a batch of 8 steps in about the time the vehicle takes to fly one.
+DELIVER_STEPS = 8
+
+
 class _RecorderObserver:
     """Feeds the ground link's hooks into a recorder (:class:`suav_sitl.record.Recorder`),
     at the moments the link has to spare.
 
-    What the vehicle sends is held, as the recorder calls it makes, until the link next
-    sends: then the vehicle is working on that message (in lockstep, flying its step), and
-    the held calls go to the recorder, which encodes them at once (``drain``). So the
-    recording is done while the link would wait, not between a step's telemetry and the
-    next command: in a lockstep flight it costs no wall time where a core is free (see
-    ``tools/results/bench_record.md``). The calls, their arguments and their order are
-    those made at once; a call that fails loses itself only, and :meth:`close` delivers
-    what is still held, then closes the log.
+    What the vehicle sends (and what the link sends) is held, as it came, until the link
+    next sends, in flight once :data:`DELIVER_STEPS` steps are held: then the vehicle is
+    working on that message (in lockstep, flying its step), and the held messages go to
+    the recorder, which encodes them at once (``drain``). So the recording is done while
+    the link would wait, not between a step's telemetry and the next command, and in
+    batches, which the recorder encodes at a fraction of the cost per step (see
+    ``tools/results/bench_record.md``). The recorder's calls, their arguments and their
+    order are those made at once; a message that fails to record loses itself only, and
+    :meth:`close` delivers what is still held, then closes the log.
     """
 
     def __init__(self, recorder, plan: Plan, uplink: str, downlink: str):
@@ -199,7 +205,8 @@ class _RecorderObserver:
         self.t0 = 0.0
         self.directions = {"tx": uplink, "rx": downlink}
         self.flying = False
-        self._held: deque[tuple] = deque()  # (method, args, keywords) not yet made
+        self._held: deque[tuple] = deque()  # (record method, message or state, t0) to make
+        self._steps_held = 0
 
     def on_flight_start(self, plan, info: dict) -> None:
         self.t0 = info["first_step"] * self.dt
@@ -210,49 +217,48 @@ class _RecorderObserver:
         self.deliver()
 
     def on_mavlink(self, event) -> None:
-        t = 0.0 if math.isnan(event.sim_time) else max(event.sim_time - self.t0, 0.0)
-        held = self._held
-        held.append(
-            (
-                self.recorder.record_mavlink,
-                (t, event.raw, self.directions[event.direction]),
-                {"name": event.name, "msg_id": event.msg_id},
-            )
-        )
-        if event.direction == "tx":
+        self._held.append((self._record_frame, event, self.t0))
+        if event.direction == "tx" and (not self.flying or self._steps_held >= DELIVER_STEPS):
             self.deliver()  # the vehicle works on what was just sent
-        elif event.name == "STATUSTEXT":
-            held.append((self.recorder.event, (t, event.message.text), {}))
 
     def on_telemetry(self, state) -> None:
-        if not self.flying:
-            return  # records before the flight (the link's first seconds) are not steps
+        if self.flying:  # records before the flight (the link's first seconds) are not steps
+            self._held.append((self._record_step, state, self.t0))
+            self._steps_held += 1
+
+    def deliver(self) -> None:
+        """Record the held messages and records, in order, and have the recorder encode
+        them. One is taken off only as it is recorded: if that raises, the rest stay held
+        for :meth:`close`."""
+        held = self._held
+        self._steps_held = 0
+        while held:
+            record, item, t0 = held.popleft()
+            record(item, t0)
+        self.recorder.drain()
+
+    def _record_frame(self, event, t0: float) -> None:
+        t = 0.0 if math.isnan(event.sim_time) else max(event.sim_time - t0, 0.0)
+        self.recorder.record_mavlink(
+            t, event.raw, self.directions[event.direction], name=event.name, msg_id=event.msg_id
+        )
+        if event.direction == "rx" and event.name == "STATUSTEXT":
+            self.recorder.event(t, event.message.text)
+
+    def _record_step(self, state, t0: float) -> None:
         record = state.record()
-        record["t"] = state.t - self.t0
+        record["t"] = state.t - t0
         command = state.bank_command  # the roll the vehicle received, before its limit
         if math.isnan(command):
             k = round(record["t"] / self.dt)
             command = float(self.banks[k]) if 0 <= k < len(self.banks) else None
-        self._held.append(
-            (
-                self.recorder.record_step,
-                (record, command),
-                {
-                    "latitude": state.latitude_deg,
-                    "longitude": state.longitude_deg,
-                    "altitude": state.z,
-                },
-            )
+        self.recorder.record_step(
+            record,
+            command,
+            latitude=state.latitude_deg,
+            longitude=state.longitude_deg,
+            altitude=state.z,
         )
-
-    def deliver(self) -> None:
-        """Make the held calls, in order, and have the recorder encode them. A call is
-        taken off only as it is made: if one raises, the rest stay held for :meth:`close`."""
-        held = self._held
-        while held:
-            method, args, keywords = held.popleft()
-            method(*args, **keywords)
-        self.recorder.drain()
 
     def close(self) -> None:
         """Deliver what is held (even on an exception's way out), then close the log. A held

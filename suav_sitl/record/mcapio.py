@@ -223,75 +223,36 @@ class ChunkedWriter:
         )
         chunk += data
         self._message_counts[channel_id] += 1
-        self._close_message_run(log_time, 1)
+        self._close_message_run(log_time, log_time, 1)
 
-    def _close_message_run(self, log_time: int, count: int) -> None:
-        """Account ``count`` messages at ``log_time`` to the chunk in progress (its time
-        range and size), and close the chunk once it is full."""
+    def _close_message_run(self, start: int, end: int, count: int) -> None:
+        """Account ``count`` messages from log time ``start`` to ``end`` to the chunk in
+        progress (its time range and size), and close the chunk once it is full."""
         if self._chunk_messages:
-            if log_time < self._chunk_start:
-                self._chunk_start = log_time
-            elif log_time > self._chunk_end:
-                self._chunk_end = log_time
+            self._chunk_start = min(self._chunk_start, start)
+            self._chunk_end = max(self._chunk_end, end)
         else:
-            self._chunk_start = self._chunk_end = log_time
+            self._chunk_start, self._chunk_end = start, end
         self._chunk_messages += count
         if len(self._chunk) > self.chunk_size:
             self.flush()
 
-    def add_step(self, channels: tuple, sequences: dict, log_time: int, payloads) -> None:
-        """Add one message on each of ``channels`` at ``log_time`` (the data in ``payloads``);
-        ``sequences`` maps each channel to its next sequence number and is advanced."""
+    def add_records(self, encoded, channels: tuple[int, ...], log_times: list[int]) -> None:
+        """Add message records already encoded (a ``layout.Encoded``): row i's message m is
+        on ``channels[m]`` at ``log_times[i]``."""
+        if not log_times:
+            return
         if self._pending:
             self._write_packed()
         chunk = self._chunk
-        pack = _MESSAGE_HEADER.pack
-        opcode = int(Opcode.MESSAGE)
+        by_channel = (encoded.offsets.T + len(chunk)).tolist()
+        chunk += encoded.data
         times, offsets, counts = self._index_times, self._index_offsets, self._message_counts
-        for channel, data in zip(channels, payloads, strict=True):
-            sequence = sequences[channel]
-            sequences[channel] = sequence + 1
-            times[channel].append(log_time)
-            offsets[channel].append(len(chunk))
-            chunk += pack(opcode, _MESSAGE_FIXED + len(data), channel, sequence, log_time, log_time)
-            chunk += data
-            counts[channel] += 1
-        self._close_message_run(log_time, len(channels))
-
-    def add_messages(self, channel_id: int, items: list, sequence: int) -> int:
-        """Add many messages of one channel: ``items`` of (log time, data); the publish time
-        is the log time. Returns the next sequence number."""
-        if not items:
-            return sequence
-        if self._pending:
-            self._write_packed()
-        chunk = self._chunk
-        times = self._index_times[channel_id]
-        offsets = self._index_offsets[channel_id]
-        pack = _MESSAGE_HEADER.pack
-        opcode = int(Opcode.MESSAGE)
-        if self._chunk_messages:
-            start, end = self._chunk_start, self._chunk_end
-        else:
-            start = end = items[0][0]
-        for log_time, data in items:
-            times.append(log_time)
-            offsets.append(len(chunk))
-            chunk += pack(
-                opcode, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time, log_time
-            )
-            chunk += data
-            sequence += 1
-            if log_time < start:
-                start = log_time
-            elif log_time > end:
-                end = log_time
-        self._chunk_start, self._chunk_end = start, end
-        self._chunk_messages += len(items)
-        self._message_counts[channel_id] += len(items)
-        if len(chunk) > self.chunk_size:
-            self.flush()
-        return sequence
+        for channel, channel_offsets in zip(channels, by_channel, strict=True):
+            times[channel].extend(log_times)
+            offsets[channel].extend(channel_offsets)
+            counts[channel] += len(log_times)
+        self._close_message_run(min(log_times), max(log_times), len(log_times) * len(channels))
 
     def flush(self) -> None:
         """Close the chunk in progress (if it holds messages) and write it, with its indexes

@@ -1,18 +1,17 @@
-"""The recorder's hot path: a batch of queued steps and MAVLink frames to wire bytes.
+"""The recorder's hot path: a batch of queued steps and MAVLink frames to MCAP records.
 
 ``FlightRecorder.record_step`` and ``record_mavlink`` queue their arguments (see
-:data:`STEP`); every few steps the recorder hands the
-queue to :meth:`StepEncoder.encode`, which returns each step's eight messages, each frame's
-``suav_sitl.MavlinkFrame`` and the times at which the shadow scene is to be redrawn. The
-geodetic fixes of all the batch's steps come from one vectorised
-:meth:`~suav_sitl.geodesy.LocalFrame.to_geodetic` call.
-"""
+:data:`STEP`); at each drain the recorder hands the queued steps to
+:meth:`StepEncoder.encode_steps` and the frames to :meth:`StepEncoder.encode_frames`, which
+lay each out as a row of :mod:`suav_sitl.record.layout` (eight messages per step, one per
+frame) and return the batch's MCAP message records, written in one compiled pass, with the
+times at which the shadow scene is to be redrawn. The geodetic fixes of all the batch's
+steps come from one vectorised :meth:`~suav_sitl.geodesy.LocalFrame.to_geodetic` call."""
 
 from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, field
 from operator import itemgetter
 
 import numpy as np
@@ -21,6 +20,7 @@ from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from suav_sitl.flight_record import FIELDS, TOPIC_ENERGY, TOPIC_SUN, WIND_NAMES
 from suav_sitl.geodesy import LocalFrame
 from suav_sitl.record import scene, schemas, wire
+from suav_sitl.record.layout import Encoded, Layout, Timestamp, encode_rows, string_table
 from suav_sitl.scenario import Scenario
 from suav_sitl.solar import SunPosition
 from suav_sitl.wind import from_direction
@@ -121,24 +121,57 @@ def ns(t: float) -> int:
     return int(round(float(t) * 1e9))
 
 
-@dataclass
-class Batch:
-    """What a batch of queue entries encodes to.
+#: The columns of a step's row for :data:`STEP_LAYOUT`: position east, north, up [m]
+#: (``/vehicle/pose``'s x, y, z in ``enu``), its orientation, the fix, then the flight
+#: record's values of each message, in the message's order.
+STEP_COLUMNS = (
+    "t",
+    "east",
+    "north",
+    "up",
+    *("qx", "qy", "qz", "qw"),
+    *("latitude", "longitude", "altitude"),
+    *_record_names(TOPIC_ENERGY, "Energy"),
+    *_record_names(TOPIC_SUN, "Sun"),
+    *("command", "bank", "heading", "limit"),
+    *WIND_NAMES,
+    *("wind_speed", "wind_from"),
+)
 
-    ``steps``: (log time [ns], the pose, fix, energy, shadow, sun, control, wind and body
-    frame transform messages) per step;
-    ``frames``: (log time [ns], ``suav_sitl.MavlinkFrame``) per frame; ``shadows``: (log
-    time [ns], sun) where the shadow scene is to be redrawn.
-    """
 
-    steps: list[tuple[int, tuple[bytes, ...]]] = field(default_factory=list)
-    frames: list[tuple[int, bytes]] = field(default_factory=list)
-    shadows: list[tuple[int, SunPosition]] = field(default_factory=list)
+def step_layout(pose_frame: bytes, fix_frame: bytes, fix_color: bytes) -> Layout:
+    """The eight messages of a step, in :data:`STEP_TOPICS`' order (see ``writer``): pose,
+    fix, energy, shadow, sun, control, wind, body frame transform."""
+    position, orientation = ("east", "north", "up"), ("qx", "qy", "qz", "qw")
+    (translation, n_vector), (rotation, n_quaternion) = _TRANSFORM_HEAD
+    transform = [
+        bytes([translation, n_vector]),
+        *wire.tagged_doubles(_VECTOR_TAGS, position),
+        bytes([rotation, n_quaternion]),
+        *wire.tagged_doubles(_QUATERNION_TAGS, orientation),
+        _TRANSFORM_FRAMES,
+        Timestamp(_TRANSFORM_TS),
+    ]
+    messages = [
+        wire.pose_in_frame_layout(pose_frame, position, orientation),
+        wire.location_fix_layout(fix_frame, fix_color, ("latitude", "longitude", "altitude")),
+        wire.doubles_layout("Energy", _record_names(TOPIC_ENERGY, "Energy")),
+        wire.shadow_layout(),
+        wire.doubles_layout("Sun", _record_names(TOPIC_SUN, "Sun")),
+        wire.doubles_layout("Control", ("command", "bank", "heading", "limit")),
+        wire.doubles_layout("Wind", (*WIND_NAMES, "wind_speed", "wind_from")),
+        transform,
+    ]
+    return Layout(messages, STEP_COLUMNS)
+
+
+#: A MAVLink frame's ``suav_sitl.MavlinkFrame``: its head and data are the row's strings.
+FRAME_LAYOUT = Layout([wire.mavlink_frame_layout()], ("t",))
 
 
 class StepEncoder:
-    """Encodes queue entries, with the caches that make it cheap (frame fields, shadow
-    tails, MAVLink heads, the last timestamp field).
+    """Encodes queue entries to MCAP message records, with the caches that make it cheap
+    (shadow tails, MAVLink heads).
 
     ``shadow_update`` [rad]: the shadow scene is redrawn at the first step and whenever
     the sun's elevation or azimuth has moved this far since. ``origin``: the log time of
@@ -151,31 +184,78 @@ class StepEncoder:
         self.origin = int(origin)
         self._frame = LocalFrame(scenario.site.latitude_deg, scenario.site.longitude_deg)
         self._max_bank = float(scenario.aircraft.max_bank)
-        self._pose_frame = wire.frame_field(scene.FRAME_ID, "pose")
-        self._fix_frame = wire.frame_field(scene.FRAME_ID, "fix")
-        self._fix_color = wire.fix_color_field(*scene.unit_rgba(scene.PALETTE.aircraft))
+        self._layout = step_layout(
+            wire.frame_field(scene.FRAME_ID, "pose"),
+            wire.frame_field(scene.FRAME_ID, "fix"),
+            wire.fix_color_field(*scene.unit_rgba(scene.PALETTE.aircraft)),
+        )
         self._shadow_tails = {
             k: wire.shadow_tail(k, b.name) for k, b in enumerate(scenario.buildings)
         }
         self._shadow_tails[-1] = wire.shadow_tail(-1, "")
         self._mavlink_heads: dict[tuple, bytes] = {}
         self._shadow_sun: tuple[float, float] | None = None  # sun of the last shadow scene
-        self._ts_t, self._ts_field = None, b""  # the last frame time [s] and its stamp
 
-    def encode(self, entries: list[tuple]) -> Batch:
-        """The messages of queue ``entries`` (see :data:`STEP`), in order."""
-        batch = Batch()
-        fixes = iter(self._fixes([e for e in entries if e[0] is STEP]))
+    def encode_steps(
+        self, steps: list[tuple], channels: tuple[int, ...], sequences: list[int]
+    ) -> tuple[Encoded, list[int], list[tuple[int, SunPosition]]]:
+        """The records of queued ``steps`` (see :data:`STEP`) on ``channels`` (one per
+        message of :func:`step_layout`), numbered from ``sequences``; their log times [ns];
+        and (log time, sun) where the shadow scene is to be redrawn."""
+        rows, log_times, flags, tails, shadows = [], [], [], [], []
+        origin, max_bank, update = self.origin, self._max_bank, self.shadow_update
+        for step, fix in zip(steps, self._fixes(steps), strict=True):
+            _, record, bank_command, bank_limit = step[:4]
+            t = float(record["t"])
+            t_ns = origin + ns(t)
+            heading, bank = float(record["heading"]), float(record["bank"])
+            half_yaw, half_roll = 0.5 * (math.pi / 2 - heading), 0.5 * bank
+            cy, sy = math.cos(half_yaw), math.sin(half_yaw)
+            cr, sr = math.cos(half_roll), math.sin(half_roll)
+            rows.append(
+                (
+                    t,
+                    float(record["y"]),
+                    float(record["x"]),
+                    float(record["z"]),
+                    *(cy * sr, sy * sr, sy * cr, cy * cr),  # yaw about z, then roll about x
+                    *fix,
+                    *_energy_values(record),
+                    *_sun_values(record),
+                    bank if bank_command is None else float(bank_command),
+                    bank,
+                    heading,
+                    max_bank if bank_limit is None else float(bank_limit),
+                    *wind_message_values(record),
+                )
+            )
+            log_times.append(t_ns)
+            flags.append(1 if record["shadow"] else 0)
+            tails.append((self._shadow_tail(int(record["shadow_caster"])), b""))
+            sun = (float(record["sun_elevation"]), float(record["sun_azimuth"]))
+            if self._shadow_sun is None or scene.sun_moved(self._shadow_sun, sun, update):
+                self._shadow_sun = sun
+                shadows.append((t_ns, SunPosition(np.float64(sun[0]), np.float64(sun[1]))))
+        encoded = encode_rows(
+            self._layout,
+            np.array(rows, dtype=np.float64),
+            np.array(log_times, dtype=np.int64),
+            np.array(channels, dtype=np.int64),
+            np.array(sequences, dtype=np.int64),
+            flags=np.array(flags, dtype=np.uint8),
+            strings=string_table(tails),
+        )
+        return encoded, log_times, shadows
+
+    def encode_frames(
+        self, frames: list[tuple], channel: int, sequence: int
+    ) -> tuple[Encoded, list[int]]:
+        """The ``suav_sitl.MavlinkFrame`` records of queued ``frames`` (see :data:`STEP`) on
+        ``channel``, numbered from ``sequence``; and their log times [ns]."""
         heads = self._mavlink_heads
-        short = wire.SHORT_DATA_FIELDS
-        last_t, ts_t, ts_field, t_ns = None, self._ts_t, self._ts_field, 0
-        origin = self.origin
-        append = batch.frames.append
-        for entry in entries:
-            if entry[0] is STEP:
-                self._step(batch, entry[1], entry[2], entry[3], *next(fixes))
-                continue
-            _, t, data, direction, name, msg_id, system_id, component_id = entry
+        rows, log_times, strings = [], [], []
+        last_t, t_ns, origin = None, 0, self.origin
+        for _, t, data, direction, name, msg_id, system_id, component_id in frames:
             head = None
             if system_id is None or component_id is None or msg_id is None:
                 if len(data) >= 10 and data[0] == 0xFD:  # MAVLink 2: read the header here
@@ -192,16 +272,27 @@ class StepEncoder:
             if head is None:
                 key = (direction, name, msg_id, system_id, component_id)
                 head = heads.get(key) or self._mavlink_head(data, *key)
-            if t != last_t:  # the frames of one step share their timestamp
+            if t != last_t:  # the frames of one step share their time
                 last_t = t
                 t_ns = origin + int(round(t * 1e9))
-                if t != ts_t:
-                    ts_t, ts_field = t, wire.stamp_fields(t, wire.timestamp_body(t_ns))
-            n = len(data)
-            size = short[n] if n < 128 else wire.data_field_size(n)
-            append((t_ns, head + size + data + ts_field))
-        self._ts_t, self._ts_field = ts_t, ts_field
-        return batch
+            rows.append((t,))
+            log_times.append(t_ns)
+            strings.append((head, data))
+        encoded = encode_rows(
+            FRAME_LAYOUT,
+            np.array(rows, dtype=np.float64).reshape(-1, 1),
+            np.array(log_times, dtype=np.int64),
+            np.array([channel], dtype=np.int64),
+            np.array([sequence], dtype=np.int64),
+            strings=string_table(strings),
+        )
+        return encoded, log_times
+
+    def _shadow_tail(self, caster: int) -> bytes:
+        tail = self._shadow_tails.get(caster)
+        if tail is None:
+            tail = self._shadow_tails[caster] = wire.shadow_tail(caster, "")
+        return tail
 
     def _fixes(self, steps: list[tuple]) -> list[tuple[float, float, float]]:
         """(latitude, longitude, altitude) of queued steps: the given ones, else the local
@@ -228,39 +319,6 @@ class StepEncoder:
                 altitude = float(step[1]["z"])
             fixes.append((latitude, longitude, altitude))
         return fixes
-
-    def _step(self, batch, record, bank_command, bank_limit, latitude, longitude, altitude):
-        t = float(record["t"])
-        t_ns = self.origin + ns(t)
-        x, y, z = float(record["x"]), float(record["y"]), float(record["z"])
-        heading, bank = float(record["heading"]), float(record["bank"])
-        command = bank if bank_command is None else float(bank_command)
-        limit = self._max_bank if bank_limit is None else float(bank_limit)
-        half_yaw, half_roll = 0.5 * (math.pi / 2 - heading), 0.5 * bank
-        cy, sy = math.cos(half_yaw), math.sin(half_yaw)
-        cr, sr = math.cos(half_roll), math.sin(half_roll)
-        caster = int(record["shadow_caster"])
-        tail = self._shadow_tails.get(caster)
-        if tail is None:
-            tail = self._shadow_tails[caster] = wire.shadow_tail(caster, "")
-        ts = wire.timestamp_body(t_ns)
-        stamp = wire.stamp_fields(t, ts)
-        attitude = (cy * sr, sy * sr, sy * cr, cy * cr)  # yaw about z, then roll about x
-        messages = (
-            wire.pose_in_frame(ts, self._pose_frame, y, x, z, *attitude),
-            wire.location_fix(ts, self._fix_frame, latitude, longitude, altitude, self._fix_color),
-            wire.energy(stamp, *_energy_values(record)),
-            wire.shadow(stamp, bool(record["shadow"]), tail),
-            wire.sun(stamp, *_sun_values(record)),
-            wire.control(stamp, command, bank, heading, limit),
-            wire.wind(stamp, *wind_message_values(record)),
-            frame_transform(ts, y, x, z, *attitude),
-        )
-        batch.steps.append((t_ns, messages))
-        sun = (float(record["sun_elevation"]), float(record["sun_azimuth"]))
-        if self._shadow_sun is None or scene.sun_moved(self._shadow_sun, sun, self.shadow_update):
-            self._shadow_sun = sun
-            batch.shadows.append((t_ns, SunPosition(np.float64(sun[0]), np.float64(sun[1]))))
 
     def _mavlink_head(self, data, direction, name, msg_id, system_id, component_id) -> bytes:
         """The direction, name and id fields of a frame, cached; ids not given are read

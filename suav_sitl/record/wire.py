@@ -17,6 +17,7 @@ from foxglove_schemas_protobuf.LocationFix_pb2 import LocationFix
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 
 from suav_sitl.record import schemas
+from suav_sitl.record.layout import Bytes, Double, Flag, LengthDelimited, Timestamp
 
 _FIXED64 = 1
 _VARINT = 0
@@ -77,6 +78,19 @@ def stamp_fields(t: float, ts: bytes) -> bytes:
     return _T_STRUCT.pack(_T, t) + bytes([_TS, len(ts)]) + ts
 
 
+def stamp_layout() -> list:
+    """The segments of :func:`stamp_fields` (see :mod:`suav_sitl.record.layout`): the row's
+    ``t`` and its log time."""
+    return [bytes([_T]), Double("t"), Timestamp(_TS)]
+
+
+def tagged_doubles(tags: tuple[int, ...], columns: tuple[str, ...]) -> list:
+    """The segments of tagged doubles packed as ``"Bd" * n``."""
+    return [
+        s for tag, column in zip(tags, columns, strict=True) for s in (bytes([tag]), Double(column))
+    ]
+
+
 def _doubles(descriptor, paths: list[str]) -> tuple[struct.Struct, tuple[int, ...]]:
     tags = tuple(_tag(descriptor, p, _FIXED64) for p in paths)
     return struct.Struct("<" + "Bd" * len(paths)), tags
@@ -127,6 +141,19 @@ def pose_in_frame(ts: bytes, frame: bytes, x, y, z, qx, qy, qz, qw) -> bytes:
     )
 
 
+def pose_in_frame_layout(frame: bytes, position: tuple[str, str, str], orientation) -> list:
+    """The segments of :func:`pose_in_frame`, its position and orientation (x, y, z, w)
+    from the row's columns of those names."""
+    return [
+        bytes([_POSE, _POSE_LEN, _POSITION, 27]),
+        *tagged_doubles(tuple(_VEC), position),
+        bytes([_ORIENTATION, 36]),
+        *tagged_doubles(tuple(_QUAT), orientation),
+        frame,
+        Timestamp(_POSE_TS),
+    ]
+
+
 def frame_field(frame_id: str, message: str = "pose") -> bytes:
     descriptor = _P if message == "pose" else LocationFix.DESCRIPTOR
     return length_field(_tag(descriptor, "frame_id", _LENGTH), frame_id.encode())
@@ -157,6 +184,12 @@ def location_fix(ts: bytes, frame: bytes, latitude, longitude, altitude, color=b
         + bytes([_FIX_TS, len(ts)])
         + ts
     )
+
+
+def location_fix_layout(frame: bytes, color: bytes, columns: tuple[str, str, str]) -> list:
+    """The segments of :func:`location_fix`: latitude, longitude and altitude from the
+    row's ``columns``."""
+    return [*tagged_doubles(_FIX_TAGS, columns), frame, color, Timestamp(_FIX_TS)]
 
 
 # --- suav_sitl.Energy, Sun, Control, Wind --------------------------------------------------
@@ -228,6 +261,14 @@ def wind(stamp: bytes, north, east, up, turb_u, turb_v, turb_w, speed, from_dire
     )
 
 
+def doubles_layout(message: str, columns: tuple[str, ...]) -> list:
+    """The segments of :func:`energy`, :func:`sun`, :func:`control` or :func:`wind`
+    (``message``: ``"Energy"``, ...), their values from the row's ``columns``."""
+    tags = {"Energy": _ENERGY_TAGS, "Sun": _SUN_TAGS, "Control": _CONTROL_TAGS}
+    tags["Wind"] = _WIND_TAGS
+    return [*tagged_doubles(tags[message], columns), *stamp_layout()]
+
+
 # --- suav_sitl.Shadow -------------------------------------------------------------------------
 _S = schemas.Shadow.DESCRIPTOR
 _IN_SHADOW = _tag(_S, "in_shadow", _VARINT)
@@ -243,6 +284,11 @@ def shadow_tail(caster: int, caster_name: str) -> bytes:
 def shadow(stamp: bytes, in_shadow: bool, tail: bytes) -> bytes:
     """``suav_sitl.Shadow``; ``tail`` from :func:`shadow_tail`."""
     return bytes([_IN_SHADOW, 1 if in_shadow else 0]) + tail + stamp
+
+
+def shadow_layout() -> list:
+    """The segments of :func:`shadow`: the row's flag, then its byte string 0 (the tail)."""
+    return [bytes([_IN_SHADOW]), Flag(), Bytes(0), *stamp_layout()]
 
 
 # --- suav_sitl.MavlinkFrame -------------------------------------------------------------------
@@ -284,6 +330,12 @@ def mavlink_frame(stamp: bytes, head: bytes, data: bytes) -> bytes:
     n = len(data)
     size = SHORT_DATA_FIELDS[n] if n < 128 else data_field_size(n)
     return head + size + data + stamp
+
+
+def mavlink_frame_layout() -> list:
+    """The segments of :func:`mavlink_frame`: the row's byte string 0 (the head), then its
+    byte string 1 (the frame's data)."""
+    return [Bytes(0), LengthDelimited(_DATA, 1), *stamp_layout()]
 
 
 def mavlink_header(data: bytes) -> tuple[int, int, int]:

@@ -547,23 +547,30 @@ class FlightRecorder(RecorderBase):
         self._queued_steps = 0
         if not queue:
             return
-        popleft = queue.popleft
-        batch = self._encoder.encode([popleft() for _ in range(len(queue))])
+        entries = [queue.popleft() for _ in range(len(queue))]
         channels = self._step_channels
-        if channels is None:
+        if channels is None:  # registered first, even for a batch of frames alone
             channels = self._step_channels = tuple(
                 self._channel(topic, cls)
                 for topic, cls in zip(STEP_TOPICS, _STEP_CLASSES, strict=True)
             )
-        for t_ns, messages in batch.steps:
-            self._writer.add_step(channels, self._sequence, t_ns, messages)
-        for t_ns, sun in batch.shadows:
-            self._write(TOPIC_SHADOWS, self._shadows_update(sun, t_ns), t_ns)
-        if batch.frames:
+        steps = [entry for entry in entries if entry[0] is STEP]
+        if steps:
+            sequences = [self._sequence[channel] for channel in channels]
+            encoded, log_times, shadows = self._encoder.encode_steps(steps, channels, sequences)
+            self._writer.add_records(encoded, channels, log_times)
+            for channel in channels:
+                self._sequence[channel] += len(steps)
+            for t_ns, sun in shadows:
+                self._write(TOPIC_SHADOWS, self._shadows_update(sun, t_ns), t_ns)
+        frames = [entry for entry in entries if entry[0] is FRAME]
+        if frames:
             channel = self._channel(TOPIC_MAVLINK, schemas.MavlinkFrame)
-            self._sequence[channel] = self._writer.add_messages(
-                channel, batch.frames, self._sequence[channel]
+            encoded, log_times = self._encoder.encode_frames(
+                frames, channel, self._sequence[channel]
             )
+            self._writer.add_records(encoded, (channel,), log_times)
+            self._sequence[channel] += len(frames)
 
 
 def _with_t(schema_name: str, data: bytes, t: float) -> bytes:

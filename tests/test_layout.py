@@ -1,0 +1,215 @@
+"""The recorder's batch encoder writes, record for record, what the one-message-at-a-time
+encoders of ``record.wire`` write (each of those is held to the protobuf classes in
+test_record.py), with MCAP's message record around each."""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from suav_sitl.flight_record import FIELDS
+from suav_sitl.record import scene, wire
+from suav_sitl.record.layout import Bytes, Double, Layout, Timestamp, encode_rows, string_table
+from suav_sitl.record.steps import (
+    FRAME,
+    STEP,
+    StepEncoder,
+    _energy_values,
+    _sun_values,
+    frame_transform,
+    ns,
+    wind_message_values,
+)
+from suav_sitl.scenario import default_scenario
+
+SCENARIO = default_scenario()
+ORIGIN = 1_750_000_000 * 10**9 + 123
+_HEADER = struct.Struct("<BQHIQQ")
+
+
+def records_of(data) -> list[tuple[int, int, int, int, bytes]]:
+    """(channel, sequence, log time, publish time, data) of MCAP message records."""
+    data, out, pos = bytes(data), [], 0
+    while pos < len(data):
+        opcode, length, channel, sequence, log_time, publish = _HEADER.unpack_from(data, pos)
+        assert opcode == 0x05
+        end = pos + 9 + length
+        out.append((channel, sequence, log_time, publish, data[pos + _HEADER.size : end]))
+        pos = end
+    return out
+
+
+def reference_step(record, command, limit, fix, tails) -> tuple[bytes, ...]:
+    """A step's eight messages from the per-message encoders."""
+    t = float(record["t"])
+    ts = wire.timestamp_body(ORIGIN + ns(t))
+    stamp = wire.stamp_fields(t, ts)
+    x, y, z = float(record["x"]), float(record["y"]), float(record["z"])
+    heading, bank = float(record["heading"]), float(record["bank"])
+    half_yaw, half_roll = 0.5 * (math.pi / 2 - heading), 0.5 * bank
+    cy, sy = math.cos(half_yaw), math.sin(half_yaw)
+    cr, sr = math.cos(half_roll), math.sin(half_roll)
+    attitude = (cy * sr, sy * sr, sy * cr, cy * cr)
+    caster = int(record["shadow_caster"])
+    color = wire.fix_color_field(*scene.unit_rgba(scene.PALETTE.aircraft))
+    return (
+        wire.pose_in_frame(ts, wire.frame_field(scene.FRAME_ID), y, x, z, *attitude),
+        wire.location_fix(ts, wire.frame_field(scene.FRAME_ID, "fix"), *fix, color),
+        wire.energy(stamp, *_energy_values(record)),
+        wire.shadow(stamp, bool(record["shadow"]), tails.get(caster, wire.shadow_tail(caster, ""))),
+        wire.sun(stamp, *_sun_values(record)),
+        wire.control(stamp, bank if command is None else command, bank, heading, limit),
+        wire.wind(stamp, *wind_message_values(record)),
+        frame_transform(ts, y, x, z, *attitude),
+    )
+
+
+def random_record(rng, k: int) -> dict:
+    record = {}
+    for f in FIELDS:
+        if f.dtype is float:
+            record[f.name] = float(rng.normal(0.0, 10.0 ** rng.integers(-3, 6)))
+        elif f.dtype is bool:
+            record[f.name] = bool(rng.integers(0, 2))
+        else:
+            record[f.name] = int(rng.integers(-1, 12))
+    record["t"] = [0.0, 0.268435455, 0.268435456, 1.0, 3599.9, 1e5 + 0.1][k % 6] + k * 1e-3
+    record["energy"] = [math.nan, -0.0, math.inf, 1e-300][k % 4] if k % 5 == 0 else 1.0
+    record["wind_north"], record["wind_east"] = [(0.0, 0.0), (3.0, -4.0)][k % 2]
+    return record
+
+
+def test_steps_are_written_as_the_per_message_encoders_write_them():
+    rng = np.random.default_rng(7)
+    encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
+    tails = {k: wire.shadow_tail(k, b.name) for k, b in enumerate(SCENARIO.buildings)}
+    tails[-1] = wire.shadow_tail(-1, "")
+    steps, expected = [], []
+    for k in range(60):
+        record = random_record(rng, k)
+        record["shadow_caster"] = [-1, 0, 3, 77, 300][k % 5]  # 77, 300: not buildings
+        command = None if k % 3 == 0 else float(rng.normal())
+        limit = None if k % 4 == 0 else 0.4
+        fix = (60.0 + k, 24.0 - k, 50.0 + k) if k % 2 else (None, None, None)
+        steps.append((STEP, record, command, limit, *fix))
+        if fix[0] is None:
+            fix = tuple(
+                v.item()
+                for v in encoder._frame.to_geodetic(*(np.array([record[c]]) for c in "xyz"))
+            )
+        expected.append(
+            reference_step(
+                record,
+                command,
+                0.4 if limit is not None else SCENARIO.aircraft.max_bank,
+                fix,
+                tails,
+            )
+        )
+    channels, sequences = tuple(range(3, 11)), [5, 0, 9, 1, 2, 3, 4, 100]
+    encoded, log_times, _ = encoder.encode_steps(steps, channels, sequences)
+    got = records_of(encoded.data)
+    assert len(got) == 8 * len(steps)
+    for i, messages in enumerate(expected):
+        t_ns = ORIGIN + ns(steps[i][1]["t"])
+        assert log_times[i] == t_ns
+        for m, data in enumerate(messages):
+            assert got[8 * i + m] == (channels[m], sequences[m] + i, t_ns, t_ns, data), (i, m)
+    starts = [0] + [len(_HEADER.pack(5, 0, 0, 0, 0, 0)) + len(r[4]) for r in got]
+    assert encoded.offsets.ravel().tolist() == np.cumsum(starts)[:-1].tolist()
+
+
+def test_frames_are_written_as_the_per_message_encoder_writes_them():
+    encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
+    v2 = bytes([0xFD, 9, 0, 0, 7, 1, 1, 30, 0, 0]) + bytes(range(9)) + b"cc"
+    frames = [
+        (FRAME, 0.5, v2, "downlink", None, None, None, None),  # ids from the header
+        (FRAME, 0.5, v2, "downlink", "ATTITUDE", 30, 1, 1),
+        (
+            FRAME,
+            0.6,
+            bytes([0xFE, 2, 0, 255, 190, 0, 1, 2, 3, 4]),
+            "uplink",
+            None,
+            None,
+            None,
+            None,
+        ),
+        (FRAME, 0.6, b"junk", "uplink", None, None, None, None),  # not a frame at all
+        (FRAME, 7.25, bytes(300), "uplink", "X", 70000, 255, 190),  # a two-byte length
+    ]
+    encoded, log_times = encoder.encode_frames(frames, channel=4, sequence=11)
+    got = records_of(encoded.data)
+    for i, (_, t, data, direction, name, msg_id, system, component) in enumerate(frames):
+        if msg_id is None:
+            msg_id, system, component = wire.mavlink_header(data)
+        head = wire.mavlink_head(
+            direction,
+            name or wire.mavlink_name(msg_id),
+            *(max(v, 0) for v in (msg_id, system, component)),
+        )
+        t_ns = ORIGIN + ns(t)
+        stamp = wire.stamp_fields(t, wire.timestamp_body(t_ns))
+        assert log_times[i] == t_ns
+        assert got[i] == (4, 11 + i, t_ns, t_ns, wire.mavlink_frame(stamp, head, data))
+
+
+@pytest.mark.parametrize("log_time", [0, 127, 128, 10**9 - 1, 10**9, 2**63 - 1])
+def test_a_timestamp_is_protobuf_s_at_every_varint_length(log_time):
+    layout = Layout([[Double("x"), Timestamp(0x0A)]], ("x",))
+    encoded = encode_rows(
+        layout,
+        np.array([[-0.0]]),
+        np.array([log_time], dtype=np.int64),
+        np.array([2], dtype=np.int64),
+        np.array([2**32 - 1], dtype=np.int64),
+    )
+    ts = wire.timestamp_body(log_time)
+    assert records_of(encoded.data) == [
+        (2, 2**32 - 1, log_time, log_time, struct.pack("<d", -0.0) + bytes([0x0A, len(ts)]) + ts)
+    ]
+
+
+def test_byte_strings_are_taken_in_order_from_their_pool():
+    layout = Layout([[Bytes(1), b"|", Bytes(0)], [Bytes(0)]], ())
+    rows = [(b"a", b"bcd"), (b"", b"e"), (bytes(200), b"")]
+    encoded = encode_rows(
+        layout,
+        np.empty((3, 0)),
+        np.arange(3, dtype=np.int64),
+        np.array([1, 2], dtype=np.int64),
+        np.array([0, 0], dtype=np.int64),
+        strings=string_table(rows),
+    )
+    data = [r[4] for r in records_of(encoded.data)]
+    assert data == [b"bcd|a", b"a", b"e|", b"", b"|" + bytes(200), bytes(200)]
+
+
+def test_a_layout_refuses_what_is_not_a_segment():
+    with pytest.raises(TypeError, match="not a layout segment"):
+        Layout([[1.5]], ())
+
+
+def test_arrays_of_the_wrong_size_are_refused_before_the_compiled_loop():
+    layout = Layout([[Double("x"), Bytes(0)]], ("x",))
+    good = dict(
+        values=np.zeros((2, 1)),
+        log_times=np.zeros(2, dtype=np.int64),
+        channels=np.ones(1, dtype=np.int64),
+        sequences=np.zeros(1, dtype=np.int64),
+        strings=string_table([(b"ab", b""), (b"c", b"")]),
+    )
+    encode_rows(layout, **good)
+    bad = [
+        ("values", np.zeros((2, 2)), "values must be"),
+        ("log_times", np.zeros(3, dtype=np.int64), "one entry per row"),
+        ("log_times", np.array([0, -1]), "negative"),
+        ("channels", np.ones(2, dtype=np.int64), "channels and sequences"),
+        ("strings", (b"abcd", good["strings"][1]), "add up"),
+    ]
+    for name, value, message in bad:
+        with pytest.raises(ValueError, match=message):
+            encode_rows(layout, **(good | {name: value}))
