@@ -175,10 +175,10 @@ def test_a_timestamp_is_protobuf_s_at_every_varint_length(log_time):
 
 def test_byte_strings_are_taken_in_order_from_their_pool():
     layout = Layout([[Bytes(1), b"|", Bytes(0)], [Bytes(0)]], ())
-    rows = [(b"a", b"bcd"), (b"", b"e"), (bytes(200), b"")]
+    rows = [b"a", b"bcd", b"", b"e", bytes(200), b""]
     encoded = encode_rows(
         layout,
-        np.empty((3, 0)),
+        np.empty((3, 0)),  # three rows of no values
         np.arange(3, dtype=np.int64),
         np.array([1, 2], dtype=np.int64),
         np.array([0, 0], dtype=np.int64),
@@ -200,7 +200,7 @@ def test_arrays_of_the_wrong_size_are_refused_before_the_compiled_loop():
         log_times=np.zeros(2, dtype=np.int64),
         channels=np.ones(1, dtype=np.int64),
         sequences=np.zeros(1, dtype=np.int64),
-        strings=string_table([(b"ab", b""), (b"c", b"")]),
+        strings=string_table([b"ab", b"", b"c", b""]),
     )
     encode_rows(layout, **good)
     bad = [

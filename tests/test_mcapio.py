@@ -43,8 +43,8 @@ def _write(compress_in_thread: bool, compression: str = "zstd") -> bytes:
     channels = tuple(writer.register_channel(f"/c{k}", "json", schema) for k in range(3))
     sequences = dict.fromkeys(channels, 0)
     for step in range(400):
-        payloads = (rng.bytes(int(rng.integers(1, 60))), rng.bytes(int(rng.integers(1, 60))))
-        _add_rows(writer, _ROW, channels, sequences, [1000 * step], [step], [payloads])
+        payloads = [rng.bytes(int(rng.integers(1, 60))), rng.bytes(int(rng.integers(1, 60)))]
+        _add_rows(writer, _ROW, channels, sequences, [1000 * step], [step], payloads)
         if step % 97 == 0:
             writer.add_metadata(f"m{step}", {"step": str(step)})
         if step % 50 == 0:

@@ -173,11 +173,11 @@ def _check_shapes(layout, values, log_times, channels, sequences, flags, pool, l
         raise ValueError("the string lengths do not add up to the string pool")
 
 
-def string_table(rows: list[tuple[bytes, bytes]]) -> tuple[bytes, np.ndarray]:
-    """Two byte strings per row (slots 0 and 1), for :func:`encode_rows`: all of them
-    joined in order, and their lengths, (rows, 2) int64."""
-    lengths = np.array([(len(a), len(b)) for a, b in rows], dtype=np.int64).reshape(-1, 2)
-    return b"".join(s for row in rows for s in row), lengths
+def string_table(strings: list[bytes]) -> tuple[bytes, np.ndarray]:
+    """The rows' byte strings, two per row (slots 0 and 1) in row order, for
+    :func:`encode_rows`: joined, and their lengths, (rows, 2) int64."""
+    lengths = np.fromiter(map(len, strings), dtype=np.int64, count=len(strings))
+    return b"".join(strings), lengths.reshape(-1, 2)
 
 
 @numba.njit(cache=True, inline="always")

@@ -48,7 +48,7 @@ def wind_message_values(record) -> tuple[float, ...]:
     """``suav_sitl.Wind``'s values of a record: the six wind fields, then the horizontal
     speed [m/s] and the direction the wind blows from, clockwise from north [rad] (0 in
     still air)."""
-    values = tuple(float(v) for v in _wind_values(record))
+    values = tuple(map(float, _wind_values(record)))
     north, east = values[0], values[1]
     speed = math.hypot(north, east)
     return (*values, speed, from_direction(north, east))
@@ -231,7 +231,7 @@ class StepEncoder:
             )
             log_times.append(t_ns)
             flags.append(1 if record["shadow"] else 0)
-            tails.append((self._shadow_tail(int(record["shadow_caster"])), b""))
+            tails += (self._shadow_tail(int(record["shadow_caster"])), b"")
             sun = (float(record["sun_elevation"]), float(record["sun_azimuth"]))
             if self._shadow_sun is None or scene.sun_moved(self._shadow_sun, sun, update):
                 self._shadow_sun = sun
@@ -253,7 +253,7 @@ class StepEncoder:
         """The ``suav_sitl.MavlinkFrame`` records of queued ``frames`` (see :data:`STEP`) on
         ``channel``, numbered from ``sequence``; and their log times [ns]."""
         heads = self._mavlink_heads
-        rows, log_times, strings = [], [], []
+        times, log_times, strings = [], [], []  # strings: each frame's head, then its data
         last_t, t_ns, origin = None, 0, self.origin
         for _, t, data, direction, name, msg_id, system_id, component_id in frames:
             head = None
@@ -275,12 +275,12 @@ class StepEncoder:
             if t != last_t:  # the frames of one step share their time
                 last_t = t
                 t_ns = origin + int(round(t * 1e9))
-            rows.append((t,))
+            times.append(t)
             log_times.append(t_ns)
-            strings.append((head, data))
+            strings += (head, data)
         encoded = encode_rows(
             FRAME_LAYOUT,
-            np.array(rows, dtype=np.float64).reshape(-1, 1),
+            np.array(times, dtype=np.float64).reshape(-1, 1),
             np.array(log_times, dtype=np.int64),
             np.array([channel], dtype=np.int64),
             np.array([sequence], dtype=np.int64),

@@ -34,7 +34,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from suav_sitl.sitl import ground_commands, ground_flight, ground_mission
 from suav_sitl.sitl.flight_result import FlightResult, FlightSummary, compare, summarize
@@ -68,9 +68,9 @@ __all__ = [
 HEARTBEAT_PERIOD = 1.0
 
 
-@dataclass(frozen=True)
-class MavlinkEvent:
-    """One MAVLink message on the ground link."""
+class MavlinkEvent(NamedTuple):
+    """One MAVLink message on the ground link (a named tuple: the link makes one per
+    message, and a tuple is made in a third of a frozen dataclass's time)."""
 
     direction: str  # "tx" (ground -> vehicle) or "rx" (vehicle -> ground)
     name: str  # message name, e.g. "ATTITUDE"
