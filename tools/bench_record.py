@@ -1,6 +1,7 @@
 """Benchmark of the flight recorder: its cost in a lockstep flight, and the size of its logs.
 
-    python tools/bench_record.py [--runs 7] [--no-hour] [--out tools/results/bench_record.md]
+    python tools/bench_record.py [--runs 7] [--no-hour] [--before TREE]
+                                 [--out tools/results/bench_record.md]
 
 1. Recorder calls: the records and MAVLink frames of a lockstep flight are replayed into a
    fresh FlightRecorder; the cost per call in microseconds (best of three, chunking and zstd
@@ -12,11 +13,17 @@
    the recorder attached as ``plan-and-fly --log`` attaches it; the log's size, and the time
    to read and check it. The aircraft meanders away from the
    city, so the telemetry changes at every step as in a real flight.
+
+With ``--before TREE`` (another source tree of the project, e.g. a checkout of the commit
+before a change), the end-to-end flights are also flown by each tree in turn, a fresh
+process per tree and round, so that both see the same machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
+import json
 import math
 import os
 import platform
@@ -28,7 +35,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from results_page import write_page
+from results_page import commit_of, write_page
 
 from suav_sitl import dynamics
 from suav_sitl.plan import Plan
@@ -57,10 +64,10 @@ class NoOpObserver:
 
 def fly_lockstep(
     plan: Plan, folder: Path, variant: str, log: Path | None = None
-) -> tuple[float, float]:
+) -> tuple[float, float, float]:
     """Fly ``plan`` in lockstep on a fresh SITL child; the flight's wall time [s] and the CPU
-    time [s] both processes spent in it (the ground link's from arming, the child's over
-    the whole flight call).
+    time [s] the ground link (this process) and the child spent in it. The ground link's is
+    to the microsecond; the child's, read from ``/proc``, to the kernel's clock tick (10 ms).
 
     ``variant``: ``"bare"`` (no observer), ``"noop"`` (an observer that does nothing),
     ``"log"`` (the recorder, attached as ``plan-and-fly --log`` attaches it) or
@@ -90,16 +97,83 @@ def fly_lockstep(
     try:
         ground = GroundLink(port, observers=[observer] if observer else None)
         fly._connect(ground, child)
-        before = process_cpu_seconds() + process_cpu_seconds(child.pid)
+        ground_before, child_before = process_cpu_seconds(), process_cpu_seconds(child.pid)
         result = ground.fly(plan, None, upload=False)
-        cpu = process_cpu_seconds() + process_cpu_seconds(child.pid) - before
+        ground_cpu = process_cpu_seconds() - ground_before
+        child_cpu = process_cpu_seconds(child.pid) - child_before
     finally:
         if ground is not None:
             ground.close()
         fly.stop_child(child)
         if recording is not None:
             recording.close()
-    return result.wall_time, cpu
+    return result.wall_time, ground_cpu, child_cpu
+
+
+TREE_VARIANTS = ("bare", "noop", "log")
+
+
+def tree_round(tree: Path) -> dict[str, list[float]]:
+    """One round of lockstep flights, each of :data:`TREE_VARIANTS` once, flown by the
+    project in source tree ``tree`` in a fresh process: variant -> [wall, ground link CPU,
+    child CPU] [s] (see :func:`fly_lockstep`)."""
+    environment = os.environ | {"PYTHONPATH": str(tree)}
+    done = subprocess.run(
+        [sys.executable, __file__, "--tree-round"],
+        env=environment,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    )
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def _tree_round_here() -> int:
+    """The ``--tree-round`` worker: fly each variant once, after a flight of each to warm
+    the process (numba's and the recorder's first calls)."""
+    plan = example_plan()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        for variant in TREE_VARIANTS:
+            fly_lockstep(plan, folder, variant, folder / "warm.mcap")
+        flights = {}
+        for variant in TREE_VARIANTS:
+            gc.collect()  # what the flight before left is not this one's to collect
+            time.sleep(0.2)  # nor its child's exit
+            flights[variant] = fly_lockstep(plan, folder, variant, folder / "e2e.mcap")
+    print(json.dumps(flights))
+    return 0
+
+
+def tree_rows(trees: dict[str, Path], rounds: int, steps: int) -> list[str]:
+    """The before-and-after table: the trees' flights, alternating, ``rounds`` each."""
+    flights = {label: {v: [] for v in TREE_VARIANTS} for label in trees}
+    for _ in range(rounds):
+        for label, tree in trees.items():
+            for variant, flight in tree_round(tree).items():
+                flights[label][variant].append(flight)
+    rows = [
+        "| tree | ground link with | wall best [s] | vs none | wall median [s] | vs none "
+        "| ground link CPU per step [ms] | adds to the flight's CPU |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, by_variant in flights.items():
+        bare = by_variant["bare"]
+        best0 = min(w for w, _, _ in bare)
+        median0 = statistics.median(w for w, _, _ in bare)
+        cpu0 = statistics.median(g for _, g, _ in bare)
+        flight_cpu = cpu0 + statistics.median(c for runs in by_variant.values() for *_, c in runs)
+        for variant, runs in by_variant.items():
+            best = min(w for w, _, _ in runs)
+            median = statistics.median(w for w, _, _ in runs)
+            cpu = statistics.median(g for _, g, _ in runs)
+            rows.append(
+                f"| {label} | {variant} | {best:.3f} | {(best / best0 - 1) * 100:+.1f} % | "
+                f"{median:.3f} | {(median / median0 - 1) * 100:+.1f} % | "
+                f"{cpu / steps * 1e3:.3f} | {(cpu - cpu0) / flight_cpu * 100:+.1f} % |"
+            )
+    return rows
 
 
 def whole_command(folder: Path, log: bool) -> float:
@@ -175,7 +249,7 @@ def meander_plan(hours: float = 1.0) -> Plan:
 def hour_flight(folder: Path) -> dict:
     """Fly the one-hour meander in lockstep on the SITL with the recorder attached."""
     path = folder / "hour.mcap"
-    wall, _cpu = fly_lockstep(meander_plan(), folder, "log", path)
+    wall, *_cpu = fly_lockstep(meander_plan(), folder, "log", path)
     start = time.perf_counter()
     log = read_log(path)
     read_s = time.perf_counter() - start
@@ -204,8 +278,14 @@ def main(argv: list[str] | None = None) -> int:
         default=3,
         help="runs of the whole plan-and-fly command of each kind",
     )
+    parser.add_argument(
+        "--before", type=Path, default=None, help="another source tree to fly alongside"
+    )
+    parser.add_argument("--tree-round", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--out", default=str(ROOT / "tools" / "results" / "bench_record.md"))
     args = parser.parse_args(argv)
+    if args.tree_round:
+        return _tree_round_here()
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -214,11 +294,13 @@ def main(argv: list[str] | None = None) -> int:
         fly_lockstep(plan, folder, "bare")  # warm the caches (numba, bytecode)
         times: dict[str, list[float]] = {"bare": [], "noop": [], "log": [], "background": []}
         cpus: dict[str, list[float]] = {variant: [] for variant in times}
+        child_cpus: list[float] = []
         for _ in range(args.runs):
             for variant in times:
-                wall, cpu = fly_lockstep(plan, folder, variant, folder / "e2e.mcap")
+                wall, cpu, child_cpu = fly_lockstep(plan, folder, variant, folder / "e2e.mcap")
                 times[variant].append(wall)
                 cpus[variant].append(cpu)
+                child_cpus.append(child_cpu)
         e2e_size = (folder / "e2e.mcap").stat().st_size
         calls = recorder_calls(folder / "e2e.mcap", folder)
         command_times: dict[bool, list[float]] = {False: [], True: []}
@@ -226,6 +308,11 @@ def main(argv: list[str] | None = None) -> int:
             for log in command_times:
                 command_times[log].append(whole_command(folder, log))
         hour = None if args.no_hour else hour_flight(folder)
+    before_after = []
+    if args.before is not None:
+        before = args.before.resolve()
+        trees = {f"before ({commit_of(before)})": before, f"after ({commit_of(ROOT)})": ROOT}
+        before_after = tree_rows(trees, args.runs, steps)
 
     median = {variant: statistics.median(values) for variant, values in times.items()}
     best = {variant: min(values) for variant, values in times.items()}
@@ -264,16 +351,25 @@ def main(argv: list[str] | None = None) -> int:
             f" | {median[variant]:.3f} | {(median[variant] / bare_s - 1) * 100:+.1f} % |"
         )
     cpu = {variant: statistics.median(values) for variant, values in cpus.items()}
+    child = statistics.median(child_cpus)  # the recorder does not change the child's work
+    flight_cpu = cpu["bare"] + child
+
+    def cpu_share(variant: str) -> float:
+        """What ``variant`` adds to the ground link's CPU, as a share of the flight's CPU
+        (both processes) without an observer [%]."""
+        return (cpu[variant] - cpu["bare"]) / flight_cpu * 100
+
     lines += [
         "",
-        "The CPU time both processes (ground link and SITL child) spent in the flight, which "
-        "the machine's load does not inflate as it does wall time (median; the background "
-        "recorder's writer process is not counted):",
+        "The CPU time the ground link spent in the flight, which the machine's load does not "
+        "inflate as it does wall time (median; the background recorder's writer process is "
+        "not counted), and what it adds to the CPU time of the whole flight, whose other "
+        f"process, the SITL child, spends {child / steps * 1e3:.3f} ms per step (median):",
         "",
-        "| ground link with | CPU per step [ms] | vs no observer |",
+        "| ground link with | ground link CPU per step [ms] | adds to the flight's CPU |",
         "|---|---:|---:|",
         *(
-            f"| {label} | {cpu[v] / steps * 1e3:.3f} | {(cpu[v] / cpu['bare'] - 1) * 100:+.1f} % |"
+            f"| {label} | {cpu[v] / steps * 1e3:.3f} | {cpu_share(v):+.1f} % |"
             for v, label in labels.items()
         ),
     ]
@@ -281,12 +377,12 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Budget: recording may add at most 10 % to a lockstep flight. Here the recorder adds "
         f"{(median['log'] / bare_s - 1) * 100:+.1f} % of wall time (median), "
-        f"{(cpu['log'] / cpu['bare'] - 1) * 100:+.1f} % of CPU time, of which "
-        f"{(cpu['noop'] / cpu['bare'] - 1) * 100:+.1f} % is the ground link's hooks with an "
+        f"{cpu_share('log'):+.1f} % of CPU time, of which "
+        f"{cpu_share('noop'):+.1f} % is the ground link's hooks with an "
         "observer that does nothing; "
         + (
             "within budget."
-            if cpu["log"] / cpu["bare"] - 1 <= 0.10
+            if cpu_share("log") <= 10 and median["log"] / bare_s - 1 <= 0.10
             else "over budget. The flight sends about "
             f"{calls['frames_per_step']:.0f} MAVLink frames per step, and each one costs the "
             "hooks and the recorder a few microseconds of Python."
@@ -322,6 +418,17 @@ def main(argv: list[str] | None = None) -> int:
         f"Log of this flight: {e2e_size / 1024:.0f} KiB for {steps} steps "
         f"({e2e_size / steps:.0f} B per step, MAVLink included).",
     ]
+    if before_after:
+        lines += [
+            "",
+            "## Before and after",
+            "",
+            f"The same flights ({' / '.join(TREE_VARIANTS)}: no observer, one that does "
+            f"nothing, the recorder), flown by each tree in turn, a fresh process per tree and "
+            f"round, {args.runs} rounds; CPU as above.",
+            "",
+            *before_after,
+        ]
     if hour is not None:
         lines += [
             "",
