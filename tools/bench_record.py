@@ -409,7 +409,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "| call | cost [us] | calls per step |",
         "|---|---:|---:|",
-        f"| `record_step` (6 messages) | {calls['step_us']:.1f} | 1 |",
+        f"| `record_step` (8 messages) | {calls['step_us']:.1f} | 1 |",
         f"| `record_mavlink` (one frame) | {calls['frame_us']:.2f} | "
         f"{calls['frames_per_step']:.1f} |",
         f"| **per step** | **{per_step_us:.0f}** | "
