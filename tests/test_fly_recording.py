@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from suav_sitl.commands.fly import DELIVER_STEPS, _RecorderObserver
+from suav_sitl.commands.fly import DELIVER_INTERVAL, DELIVER_STEPS, _RecorderObserver
 from suav_sitl.flight_record import FIELDS
 from suav_sitl.record.sample_flight import example_plan
 from suav_sitl.sitl.ground import MavlinkEvent
@@ -90,6 +90,18 @@ def test_in_flight_the_steps_are_delivered_in_batches_after_a_send():
     assert kinds.count("frame") == 2 * (2 * DELIVER_STEPS + 1)
     steps = [c[1] for c in recorder.calls if c[0] == "step"]
     assert steps == pytest.approx([k * DT for k in range(2 * DELIVER_STEPS + 1)], abs=1e-12)
+
+
+def test_in_flight_what_is_held_goes_after_a_send_once_the_interval_has_passed():
+    """A realtime flight, or one whose telemetry has stopped, holds no more than that."""
+    observer, recorder = _observer()
+    observer.on_flight_start(PLAN, {"first_step": 0})
+    observer.on_mavlink(_event("rx", "HEARTBEAT", 0.0))  # no steps, no telemetry
+    observer.on_mavlink(_event("tx", "HEARTBEAT", 0.0))
+    assert recorder.calls == []
+    observer._delivered -= DELIVER_INTERVAL  # as if that much time had passed
+    observer.on_mavlink(_event("tx", "HEARTBEAT", 0.0))
+    assert [c[0] for c in recorder.calls] == ["frame", "frame", "frame", "drain"]
 
 
 def test_times_are_taken_when_the_frame_comes_not_when_it_is_recorded():

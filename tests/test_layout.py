@@ -213,3 +213,13 @@ def test_arrays_of_the_wrong_size_are_refused_before_the_compiled_loop():
     for name, value, message in bad:
         with pytest.raises(ValueError, match=message):
             encode_rows(layout, **(good | {name: value}))
+
+
+@pytest.mark.parametrize("value", [None, "1.5"])
+def test_a_step_value_that_is_not_a_number_is_refused(value):
+    encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
+    record = random_record(np.random.default_rng(1), 1) | {"energy": value}
+    with pytest.raises(TypeError, match="must be numbers"):
+        encoder.encode_steps(
+            [(STEP, record, None, None, 60.0, 24.0, 1.0)], tuple(range(8)), [0] * 8
+        )

@@ -179,8 +179,11 @@ def _tlog(args: argparse.Namespace):
 
 
 #: In flight, what the vehicle sends is recorded once this many steps are held: the
-#: recorder encodes a batch of 8 steps in about the time the vehicle takes to fly one.
+#: recorder encodes a batch of 8 steps in about the time the vehicle takes to fly one...
 DELIVER_STEPS = 8
+#: ... or once this long [s] has passed since the last delivery, whatever the steps (a
+#: realtime flight, or one whose telemetry has stopped, holds no more than this).
+DELIVER_INTERVAL = 0.1
 
 
 class _RecorderObserver:
@@ -188,14 +191,15 @@ class _RecorderObserver:
     at the moments the link has to spare.
 
     What the vehicle sends (and what the link sends) is held, as it came, until the link
-    next sends, in flight once :data:`DELIVER_STEPS` steps are held: then the vehicle is
-    working on that message (in lockstep, flying its step), and the held messages go to
-    the recorder, which encodes them at once (``drain``). So the recording is done while
-    the link would wait, not between a step's telemetry and the next command, and in
-    batches, which the recorder encodes at a fraction of the cost per step (see
-    ``tools/results/bench_record.md``). The recorder's calls, their arguments and their
-    order are those made at once; a message that fails to record loses itself only, and
-    :meth:`close` delivers what is still held, then closes the log.
+    next sends, in flight once :data:`DELIVER_STEPS` steps are held or
+    :data:`DELIVER_INTERVAL` has passed: then the vehicle is working on that message (in
+    lockstep, flying its step), and the held messages go to the recorder, which encodes
+    them at once (``drain``). So the recording is done while the link would wait, not
+    between a step's telemetry and the next command, and in batches, which the recorder
+    encodes at a fraction of the cost per step (see ``tools/results/bench_record.md``). The
+    recorder's calls, their arguments and their order are those made at once. A recorder
+    call that fails loses its own message (and whatever the recorder was encoding at the
+    time); the rest stay held, and :meth:`close` delivers them, then closes the log.
     """
 
     def __init__(self, recorder, plan: Plan, uplink: str, downlink: str):
@@ -207,6 +211,7 @@ class _RecorderObserver:
         self.flying = False
         self._held: deque[tuple] = deque()  # (record method, message or state, t0) to make
         self._steps_held = 0
+        self._delivered = time.monotonic()  # when the held messages last went
 
     def on_flight_start(self, plan, info: dict) -> None:
         self.t0 = info["first_step"] * self.dt
@@ -218,7 +223,11 @@ class _RecorderObserver:
 
     def on_mavlink(self, event) -> None:
         self._held.append((self._record_frame, event, self.t0))
-        if event.direction == "tx" and (not self.flying or self._steps_held >= DELIVER_STEPS):
+        if event.direction == "tx" and (
+            not self.flying
+            or self._steps_held >= DELIVER_STEPS
+            or time.monotonic() - self._delivered >= DELIVER_INTERVAL
+        ):
             self.deliver()  # the vehicle works on what was just sent
 
     def on_telemetry(self, state) -> None:
@@ -232,6 +241,7 @@ class _RecorderObserver:
         for :meth:`close`."""
         held = self._held
         self._steps_held = 0
+        self._delivered = time.monotonic()
         while held:
             record, item, t0 = held.popleft()
             record(item, t0)

@@ -98,7 +98,7 @@ class Layout:
         self.pool = np.frombuffer(bytes(pool), dtype=np.uint8)
         room = {_MESSAGE: 1 + 8 + _RECORD_FIXED, _DOUBLE: 8, _TIMESTAMP: 2 + _TIMESTAMP_ROOM}
         room |= {_FLAG: 1, _BYTES: 0, _LENGTH_DELIMITED: 1 + 10}
-        #: At most this many bytes per row, besides the constants and the byte strings.
+        #: At most this many bytes per row, its byte strings aside (constants included).
         self.row_room = len(pool) + sum(room.get(op[0], 0) for op in program)
         #: How many times a row's byte strings are written.
         self.string_uses = sum(op[0] in (_BYTES, _LENGTH_DELIMITED) for op in program)

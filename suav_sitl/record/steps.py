@@ -169,6 +169,15 @@ def step_layout(pose_frame: bytes, fix_frame: bytes, fix_color: bytes) -> Layout
 FRAME_LAYOUT = Layout([wire.mavlink_frame_layout()], ("t",))
 
 
+def _numbers(rows: list[tuple]) -> np.ndarray:
+    """The steps' rows as float64, refusing what is not a number (``None``, text), as
+    packing them one by one would."""
+    values = np.array(rows)
+    if values.dtype.kind not in "fiub":
+        raise TypeError("a step's record, command, limit and fix must be numbers")
+    return values.astype(np.float64, copy=False)
+
+
 class StepEncoder:
     """Encodes queue entries to MCAP message records, with the caches that make it cheap
     (shadow tails, MAVLink heads).
@@ -238,7 +247,7 @@ class StepEncoder:
                 shadows.append((t_ns, SunPosition(np.float64(sun[0]), np.float64(sun[1]))))
         encoded = encode_rows(
             self._layout,
-            np.array(rows, dtype=np.float64),
+            _numbers(rows),
             np.array(log_times, dtype=np.int64),
             np.array(channels, dtype=np.int64),
             np.array(sequences, dtype=np.int64),

@@ -38,24 +38,26 @@ the origin on the Foxglove channels. Logs written before this were stamped at t 
 1970) and read the same.
 
 Speed: ``record_step`` and ``record_mavlink`` only queue their arguments; every 32 steps
-(and at every flush) the queue is encoded in one warm batch: the geodetic fixes of its steps
-in one vectorised call, the per-step messages written straight to protobuf wire format
-(:mod:`suav_sitl.record.wire`) and packed into chunks by :mod:`suav_sitl.record.mcapio`,
-which compresses each closed chunk in a thread (zstd runs without the GIL, beside the flight
-loop). :meth:`FlightRecorder.drain` encodes the queue at a moment of the caller's choosing:
-``plan-and-fly --log`` drains once the vehicle is working on the step just commanded, so
-the encoding runs while the ground link would wait. ``open_recorder(..., background=True)``
-(:mod:`suav_sitl.record.recorder`) moves that work into a child process
-(:mod:`suav_sitl.record.spool`), which pays off where a core is free.
+(and at every flush) the queue is encoded in one batch: the geodetic fixes of its steps in
+one vectorised call, and the MCAP message records of its steps and frames written in one
+compiled pass (:mod:`suav_sitl.record.layout`, laid out as the protobuf encoders of
+:mod:`suav_sitl.record.wire` write them), into chunks that :mod:`suav_sitl.record.mcapio`
+compresses in a thread (zstd runs without the GIL, beside the flight loop).
+:meth:`FlightRecorder.drain` encodes the queue at a moment of the caller's choosing:
+``plan-and-fly --log`` drains every few steps (or a tenth of a second) once the vehicle is
+working on the step just commanded, so the encoding runs while the ground link would wait.
+``open_recorder(..., background=True)`` (:mod:`suav_sitl.record.recorder`) moves that work
+into a child process (:mod:`suav_sitl.record.spool`), which pays off where a core is free.
 
 Nothing lost: the file is written through an unbuffered descriptor, so every chunk the
 writer emits is in the kernel at once and survives SIGKILL. The queue is encoded and the
 chunk in progress closed when it holds ``chunk_size`` bytes or ``flush_interval`` seconds of
 wall clock have passed, whichever is first (a chunk closed by its size is written once its
 compression, in a thread, is done; one closed by time at once), so a killed realtime flight
-loses at most about a second. Ctrl-C and SIGTERM raise an exception at the next safe point
-(never inside a half-written message or chunk), and the context manager then marks the run
-aborted and writes the index and footer.
+loses at most about a second (and ``plan-and-fly --log`` a tenth more, which it holds).
+Ctrl-C and SIGTERM raise an exception at the next safe point (never inside a half-written
+message or chunk), and the context manager then marks the run aborted and writes the index
+and footer.
 """
 
 from __future__ import annotations
