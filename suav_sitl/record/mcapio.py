@@ -29,6 +29,7 @@ from collections import defaultdict, deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from mcap.data_stream import RecordBuilder
@@ -46,6 +47,9 @@ from mcap.records import (
     Statistics,
     SummaryOffset,
 )
+
+if TYPE_CHECKING:
+    from suav_sitl.record.layout import Encoded
 
 MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish
@@ -237,7 +241,9 @@ class ChunkedWriter:
         if len(self._chunk) > self.chunk_size:
             self.flush()
 
-    def add_records(self, encoded, channels: tuple[int, ...], log_times: list[int]) -> None:
+    def add_records(
+        self, encoded: Encoded, channels: tuple[int, ...], log_times: list[int]
+    ) -> None:
         """Add message records already encoded (a ``layout.Encoded``): row i's message m is
         on ``channels[m]`` at ``log_times[i]``."""
         if not log_times:

@@ -86,7 +86,8 @@ _TRANSFORM_TS = _tag(_T, "timestamp", _LENGTH)
 def frame_transform(ts: bytes, x, y, z, qx, qy, qz, qw) -> bytes:
     """``foxglove.FrameTransform`` from ``enu`` to :data:`BODY_FRAME_ID`: the body's
     position [m] and orientation in ``enu`` (the same as ``/vehicle/pose``'s); ``ts`` from
-    ``wire.timestamp_body``."""
+    ``wire.timestamp_body``. The reference for the transform of :func:`step_layout`, as the
+    encoders of :mod:`~suav_sitl.record.wire` are for the other messages."""
     (translation, n_vec), (rotation, n_quat) = _TRANSFORM_HEAD
     v, q = _VECTOR_TAGS, _QUATERNION_TAGS
     return (

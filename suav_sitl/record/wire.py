@@ -1,12 +1,17 @@
 """Protobuf wire encoding of the per-step messages, one ``struct.pack`` each.
 
 Building a protobuf object and serialising it costs 1.5-3 us per message in Python; the
-vehicle writes seven of them per step. These encoders write the same messages straight to the
+vehicle writes eight of them per step. These encoders write the same messages straight to the
 wire format: every field is written, even at its default value, and the variable-length
 fields (the timestamp, strings, bytes, negative integers) come after the fixed ones. Both
 are valid protobuf, which allows fields in any order; decoding gives exactly the message
 the protobuf classes would build (the tests hold each encoder against them). The field
 numbers are taken from the descriptors, not typed in.
+
+Beside each encoder, its ``*_layout`` function spells out the same bytes as segments for the
+recorder's batch encoder (:mod:`suav_sitl.record.layout`), which is what a flight's log is
+written with; the encoders here are its reference (tests/test_layout.py holds the two
+equal).
 """
 
 from __future__ import annotations
