@@ -21,11 +21,13 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from mcap.opcode import Opcode
+
+from suav_sitl.record.mcapio import MESSAGE_FIXED
 
 #: Segment kinds of a layout (the first column of a compiled program).
 _MESSAGE, _CONST, _DOUBLE, _TIMESTAMP, _FLAG, _BYTES, _LENGTH_DELIMITED = range(7)
-_OPCODE_MESSAGE = 0x05  # MCAP's message record
-_RECORD_FIXED = 2 + 4 + 8 + 8  # channel, sequence, log time, publish time
+_OPCODE_MESSAGE = int(Opcode.MESSAGE)
 #: The longest timestamp field body: two tags and two varints of at most 10 bytes.
 _TIMESTAMP_ROOM = 22
 
@@ -96,7 +98,7 @@ class Layout:
         self.messages = len(messages)
         self.program = np.array(program, dtype=np.int64).reshape(-1, 3)
         self.pool = np.frombuffer(bytes(pool), dtype=np.uint8)
-        room = {_MESSAGE: 1 + 8 + _RECORD_FIXED, _DOUBLE: 8, _TIMESTAMP: 2 + _TIMESTAMP_ROOM}
+        room = {_MESSAGE: 1 + 8 + MESSAGE_FIXED, _DOUBLE: 8, _TIMESTAMP: 2 + _TIMESTAMP_ROOM}
         room |= {_FLAG: 1, _BYTES: 0, _LENGTH_DELIMITED: 1 + 10}
         #: At most this many bytes per row, its byte strings aside (constants included).
         self.row_room = len(pool) + sum(room.get(op[0], 0) for op in program)

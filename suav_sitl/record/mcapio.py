@@ -53,7 +53,9 @@ if TYPE_CHECKING:
 
 MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish
-_MESSAGE_FIXED = 2 + 4 + 8 + 8
+#: A message record's fixed part after its opcode and length: channel, sequence, log time,
+#: publish time.
+MESSAGE_FIXED = 2 + 4 + 8 + 8
 _INDEX_HEADER = struct.Struct("<BQHI")  # opcode, length, channel, records length
 
 
@@ -219,7 +221,7 @@ class ChunkedWriter:
         self._index_offsets[channel_id].append(len(chunk))
         chunk += _MESSAGE_HEADER.pack(
             Opcode.MESSAGE,
-            _MESSAGE_FIXED + len(data),
+            MESSAGE_FIXED + len(data),
             channel_id,
             sequence,
             log_time,

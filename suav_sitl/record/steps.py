@@ -122,7 +122,7 @@ def ns(t: float) -> int:
     return int(round(float(t) * 1e9))
 
 
-#: The columns of a step's row for :data:`STEP_LAYOUT`: position east, north, up [m]
+#: The columns of a step's row for :func:`step_layout`: position east, north, up [m]
 #: (``/vehicle/pose``'s x, y, z in ``enu``), its orientation, the fix, then the flight
 #: record's values of each message, in the message's order.
 STEP_COLUMNS = (
@@ -284,7 +284,7 @@ class StepEncoder:
                 head = heads.get(key) or self._mavlink_head(data, *key)
             if t != last_t:  # the frames of one step share their time
                 last_t = t
-                t_ns = origin + int(round(t * 1e9))
+                t_ns = origin + ns(t)
             times.append(t)
             log_times.append(t_ns)
             strings += (head, data)
