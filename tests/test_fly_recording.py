@@ -29,6 +29,11 @@ class CallLog:
     def record_mavlink(self, t, data, direction, *, name=None, msg_id=None):
         self.calls.append(("frame", t, data, direction, name, msg_id))
 
+    def record_frames(self, frames):
+        for t, data, direction, name, msg_id, system_id, component_id in frames:
+            assert system_id is None and component_id is None  # read from the frame
+            self.record_mavlink(t, data, direction, name=name, msg_id=msg_id)
+
     def record_step(self, record, command, *, latitude, longitude, altitude):
         self.calls.append(("step", record["t"], command, latitude, longitude, altitude))
 
@@ -116,13 +121,13 @@ def test_times_are_taken_when_the_frame_comes_not_when_it_is_recorded():
     assert times == [5.0, 5.0 - 30 * DT, 0.0, 0.0]  # NaN and before t0: clamped to 0
 
 
-def test_a_status_text_is_an_event_after_its_frame():
+def test_a_status_text_is_an_event_after_the_frames_it_came_with():
     observer, recorder = _observer()
     observer.on_mavlink(_event("rx", "STATUSTEXT", 2.0))
     observer.on_mavlink(_event("tx", "STATUSTEXT", 2.0))  # our own text: a frame only
     kinds = [call[0] for call in recorder.calls]
-    assert kinds == ["frame", "event", "frame", "drain"]
-    assert recorder.calls[1] == ("event", 2.0, "STATUSTEXT text")
+    assert kinds == ["frame", "frame", "event", "drain"]
+    assert recorder.calls[2] == ("event", 2.0, "STATUSTEXT text")
 
 
 def test_steps_are_recorded_with_their_command_and_fix_only_while_flying():
@@ -172,28 +177,39 @@ def test_a_logged_lockstep_flight_matches_the_plan(tmp_path):
 
 
 class FailingAt(CallLog):
-    """A recorder that fails once on the frame of each given time (a full disk, say)."""
+    """A recorder that fails once on the step, or the frames, of each given time (a full
+    disk, say)."""
 
     def __init__(self, *times):
         super().__init__()
         self.fail_at = set(times)
 
-    def record_mavlink(self, t, data, direction, *, name=None, msg_id=None):
+    def _fail_at(self, t):
         if t in self.fail_at:
             self.fail_at.discard(t)
             raise OSError(f"no space left on device at t = {t}")
-        super().record_mavlink(t, data, direction, name=name, msg_id=msg_id)
+
+    def record_step(self, record, command, **fix):
+        self._fail_at(record["t"])
+        super().record_step(record, command, **fix)
+
+    def record_frames(self, frames):
+        for frame in frames:
+            self._fail_at(frame[0])
+        super().record_frames(frames)
 
 
-def test_a_failing_call_loses_itself_only_and_close_warns_instead_of_raising():
-    recorder = FailingAt(2.0, 3.0)
+def test_a_failing_call_loses_what_it_was_given_and_close_warns_instead_of_raising():
+    recorder = FailingAt(DT, 5.0)
     observer = _RecorderObserver(recorder, PLAN, "uplink", "downlink")
-    for t in (1.0, 2.0, 3.0):
-        observer.on_mavlink(_event("rx", "ATTITUDE", t))
-    with pytest.raises(OSError, match="t = 2.0"):  # the ground link warns and drops the observer
-        observer.on_mavlink(_event("tx", "SET_ATTITUDE_TARGET", 4.0))
-    assert [c[1] for c in recorder.calls] == [1.0]  # the rest is still held
-    with pytest.warns(UserWarning, match="t = 3.0"):  # fails again while closing: a warning
+    observer.on_flight_start(PLAN, {"first_step": 0})
+    for k in range(3):
+        observer.on_telemetry(_state(k * DT))
+    observer.on_mavlink(_event("rx", "ATTITUDE", 5.0))
+    observer._delivered -= DELIVER_INTERVAL  # as if that much time had passed
+    with pytest.raises(OSError, match=f"t = {DT}"):  # the link warns and drops the observer
+        observer.on_mavlink(_event("tx", "SET_ATTITUDE_TARGET", 5.0))
+    assert recorder.calls == [("step", 0.0, *recorder.calls[0][2:])]  # the rest still held
+    with pytest.warns(UserWarning, match="t = 5.0"):  # the frames fail while closing
         observer.close()
-    assert [c[1] for c in recorder.calls if c[0] == "frame"] == [1.0, 4.0]
-    assert recorder.calls[-1] == ("close",)
+    assert [c[0:2] for c in recorder.calls] == [("step", 0.0), ("step", 2 * DT), ("close",)]

@@ -14,13 +14,12 @@ from suav_sitl.flight_record import FIELDS
 from suav_sitl.record import scene, wire
 from suav_sitl.record.layout import Bytes, Double, Layout, Timestamp, encode_rows, string_table
 from suav_sitl.record.steps import (
-    FRAME,
-    STEP,
     StepEncoder,
     _energy_values,
     _sun_values,
     frame_transform,
     ns,
+    queued_step,
     wind_message_values,
 )
 from suav_sitl.scenario import default_scenario
@@ -87,19 +86,26 @@ def test_steps_are_written_as_the_per_message_encoders_write_them():
     encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
     tails = {k: wire.shadow_tail(k, b.name) for k, b in enumerate(SCENARIO.buildings)}
     tails[-1] = wire.shadow_tail(-1, "")
-    steps, expected = [], []
+    steps, expected, records = [], [], []
     for k in range(60):
         record = random_record(rng, k)
         record["shadow_caster"] = [-1, 0, 3, 77, 300][k % 5]  # 77, 300: not buildings
         command = None if k % 3 == 0 else float(rng.normal())
         limit = None if k % 4 == 0 else 0.4
-        fix = (60.0 + k, 24.0 - k, 50.0 + k) if k % 2 else (None, None, None)
-        steps.append((STEP, record, command, limit, *fix))
-        if fix[0] is None:
-            fix = tuple(
-                v.item()
-                for v in encoder._frame.to_geodetic(*(np.array([record[c]]) for c in "xyz"))
-            )
+        fix = [
+            (60.0 + k, 24.0 - k, 50.0 + k),
+            (None, None, None),
+            (60.0 + k, None, 50.0 + k),
+            (60.0 + k, 24.0 - k, None),
+            (None, 24.0 - k, None),
+        ][k % 5]
+        records.append(record)
+        steps.append(queued_step(record, command, limit, fix, SCENARIO.aircraft.max_bank))
+        if fix[0] is None or fix[1] is None:  # converted about the site, the given kept
+            converted = encoder._frame.to_geodetic(*(np.array([record[c]]) for c in "xyz"))
+            fix = tuple(c.item() if v is None else v for v, c in zip(fix, converted, strict=True))
+        elif fix[2] is None:  # the altitude alone missing: z
+            fix = (*fix[:2], record["z"])
         expected.append(
             reference_step(
                 record,
@@ -114,7 +120,7 @@ def test_steps_are_written_as_the_per_message_encoders_write_them():
     got = records_of(encoded.data)
     assert len(got) == 8 * len(steps)
     for i, messages in enumerate(expected):
-        t_ns = ORIGIN + ns(steps[i][1]["t"])
+        t_ns = ORIGIN + ns(records[i]["t"])
         assert log_times[i] == t_ns
         for m, data in enumerate(messages):
             assert got[8 * i + m] == (channels[m], sequences[m] + i, t_ns, t_ns, data), (i, m)
@@ -126,26 +132,20 @@ def test_frames_are_written_as_the_per_message_encoder_writes_them():
     encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
     v2 = bytes([0xFD, 9, 0, 0, 7, 1, 1, 30, 0, 0]) + bytes(range(9)) + b"cc"
     frames = [
-        (FRAME, 0.5, v2, "downlink", None, None, None, None),  # ids from the header
-        (FRAME, 0.5, v2, "downlink", "ATTITUDE", 30, 1, 1),
-        (
-            FRAME,
-            0.6,
-            bytes([0xFE, 2, 0, 255, 190, 0, 1, 2, 3, 4]),
-            "uplink",
-            None,
-            None,
-            None,
-            None,
-        ),
-        (FRAME, 0.6, b"junk", "uplink", None, None, None, None),  # not a frame at all
-        (FRAME, 7.25, bytes(300), "uplink", "X", 70000, 255, 190),  # a two-byte length
+        (0.5, v2, "downlink", None, None, None, None),  # ids from the header
+        (0.5, v2, "downlink", "ATTITUDE", 30, 1, 1),
+        (0.6, bytes([0xFE, 2, 0, 255, 190, 0, 1, 2, 3, 4]), "uplink", None, None, None, None),
+        (0.6, b"junk", "uplink", None, None, None, None),  # not a frame at all
+        (7.25, bytes(300), "uplink", "X", 70000, 255, 190),  # a two-byte length
+        (1.0 + 2.5e-9, v2, "uplink", None, 30, None, None),  # half a ns: to the even one
     ]
     encoded, log_times = encoder.encode_frames(frames, channel=4, sequence=11)
     got = records_of(encoded.data)
-    for i, (_, t, data, direction, name, msg_id, system, component) in enumerate(frames):
-        if msg_id is None:
-            msg_id, system, component = wire.mavlink_header(data)
+    for i, (t, data, direction, name, msg_id, system, component) in enumerate(frames):
+        read = wire.mavlink_header(data)
+        msg_id, system, component = (
+            r if v is None else v for v, r in zip((msg_id, system, component), read, strict=True)
+        )
         head = wire.mavlink_head(
             direction,
             name or wire.mavlink_name(msg_id),
@@ -193,7 +193,7 @@ def test_a_layout_refuses_what_is_not_a_segment():
         Layout([[1.5]], ())
 
 
-def test_arrays_of_the_wrong_size_are_refused_before_the_compiled_loop():
+def test_arrays_of_the_wrong_size_are_refused_before_anything_is_written():
     layout = Layout([[Double("x"), Bytes(0)]], ("x",))
     good = dict(
         values=np.zeros((2, 1)),
@@ -209,6 +209,7 @@ def test_arrays_of_the_wrong_size_are_refused_before_the_compiled_loop():
         ("log_times", np.array([0, -1]), "negative"),
         ("channels", np.ones(2, dtype=np.int64), "channels and sequences"),
         ("strings", (b"abcd", good["strings"][1]), "add up"),
+        ("strings", (b"ab", np.array([[3, -1], [0, 0]])), "must not be negative"),
     ]
     for name, value, message in bad:
         with pytest.raises(ValueError, match=message):
@@ -221,5 +222,43 @@ def test_a_step_value_that_is_not_a_number_is_refused(value):
     record = random_record(np.random.default_rng(1), 1) | {"energy": value}
     with pytest.raises(TypeError, match="must be numbers"):
         encoder.encode_steps(
-            [(STEP, record, None, None, 60.0, 24.0, 1.0)], tuple(range(8)), [0] * 8
+            [queued_step(record, None, None, (60.0, 24.0, 1.0), 0.5)],
+            tuple(range(8)),
+            [0] * 8,
+        )
+
+
+def test_the_shadow_scene_is_redrawn_where_the_sun_has_moved_as_the_steps_come():
+    """In batches of any size, at the steps where a step-by-step check redraws it."""
+    rng = np.random.default_rng(3)
+    suns = np.cumsum(rng.uniform(0.0, 0.006, (60, 2)), axis=0) + [0.5, 2.0]
+    suns[17] = math.nan  # never "moved"
+    suns[40:] -= 0.3  # a jump back
+    expected, last = [], None
+    for k, sun in enumerate(suns.tolist()):
+        if last is None or scene.sun_moved(last, sun, 0.01):
+            last = sun
+            expected.append((ORIGIN + ns(k * 0.1), *sun))
+    encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
+    got, k = [], 0
+    for size in (1, 7, 13, 29, 10):
+        steps = []
+        for _ in range(size):
+            record = random_record(rng, k) | {"t": k * 0.1}
+            record["sun_elevation"], record["sun_azimuth"] = suns[k]
+            steps.append(queued_step(record, None, None, (60.0, 24.0, 1.0), 0.5))
+            k += 1
+        _, _, shadows = encoder.encode_steps(steps, tuple(range(8)), [0] * 8)
+        got += [(t_ns, float(sun.elevation), float(sun.azimuth)) for t_ns, sun in shadows]
+    assert k == len(suns)
+    assert got == expected
+
+
+@pytest.mark.parametrize("caster", [math.nan, math.inf])
+def test_a_shadow_caster_that_is_not_an_index_is_refused(caster):
+    encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
+    record = random_record(np.random.default_rng(1), 1) | {"shadow_caster": caster}
+    with pytest.raises(ValueError, match="shadow_caster"):
+        encoder.encode_steps(
+            [queued_step(record, None, None, (60.0, 24.0, 1.0), 0.5)], tuple(range(8)), [0] * 8
         )

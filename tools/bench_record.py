@@ -7,8 +7,10 @@
    fresh FlightRecorder; the cost per call in microseconds (best of three, chunking and zstd
    included).
 2. End to end: the example plan flown in lockstep on a SITL child, as ``plan-and-fly``
-   flies it, with no observer on the ground link, with one that does nothing, and with the
-   recorder; the flight's wall time, median of interleaved runs.
+   flies it: with no observer on the ground link at all; with the one ``plan-and-fly``
+   always has (it watches for Ctrl-C), which is ``plan-and-fly`` without ``--log``, the
+   baseline; and with that one and an observer that does nothing, or the recorder. The
+   flight's wall time and CPU time, best and median of interleaved runs.
 3. A one-hour flight at 10 Hz (36 000 steps), flown in lockstep on the SITL over MAVLink with
    the recorder attached as ``plan-and-fly --log`` attaches it; the log's size, and the time
    to read and check it. The aircraft meanders away from the
@@ -69,9 +71,11 @@ def fly_lockstep(
     time [s] the ground link (this process) and the child spent in it. The ground link's is
     to the microsecond; the child's, read from ``/proc``, to the kernel's clock tick (10 ms).
 
-    ``variant``: ``"bare"`` (no observer), ``"noop"`` (an observer that does nothing),
-    ``"log"`` (the recorder, attached as ``plan-and-fly --log`` attaches it) or
-    ``"background"`` (the same with ``open_recorder(..., background=True)``).
+    ``variant``: ``"none"`` (a ground link without observers), ``"plain"`` (with the one
+    that ``plan-and-fly`` always has, which watches for Ctrl-C: ``plan-and-fly`` without
+    ``--log``), and with that one and ``"noop"`` (an observer that does nothing), ``"log"``
+    (the recorder, attached as ``plan-and-fly --log`` attaches it) or ``"background"`` (the
+    same with ``open_recorder(..., background=True)``).
     """
     from suav_sitl.commands import fly
     from suav_sitl.sitl.ground import GroundLink
@@ -91,11 +95,13 @@ def fly_lockstep(
         recording = observer = fly._RecorderObserver(recorder, plan, UPLINK, DOWNLINK)
     elif variant == "noop":
         observer = NoOpObserver()
+    # plan-and-fly's own observer, which only looks for a signal (none is handled here).
+    observers = [] if variant == "none" else [fly.StopSignals()]
     port = free_udp_port()
     child = fly.start_child(scenario_file, port, "lockstep")
     ground = None
     try:
-        ground = GroundLink(port, observers=[observer] if observer else None)
+        ground = GroundLink(port, observers=observers + ([observer] if observer else []))
         fly._connect(ground, child)
         ground_before, child_before = process_cpu_seconds(), process_cpu_seconds(child.pid)
         result = ground.fly(plan, None, upload=False)
@@ -110,7 +116,7 @@ def fly_lockstep(
     return result.wall_time, ground_cpu, child_cpu
 
 
-TREE_VARIANTS = ("bare", "noop", "log")
+TREE_VARIANTS = ("none", "plain", "log")
 
 
 def tree_round(tree: Path) -> dict[str, list[float]]:
@@ -159,10 +165,10 @@ def tree_rows(trees: dict[str, Path], rounds: int, steps: int) -> list[str]:
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for label, by_variant in flights.items():
-        bare = by_variant["bare"]
-        best0 = min(w for w, _, _ in bare)
-        median0 = statistics.median(w for w, _, _ in bare)
-        cpu0 = statistics.median(g for _, g, _ in bare)
+        plain = by_variant["plain"]
+        best0 = min(w for w, _, _ in plain)
+        median0 = statistics.median(w for w, _, _ in plain)
+        cpu0 = statistics.median(g for _, g, _ in plain)
         flight_cpu = cpu0 + statistics.median(c for runs in by_variant.values() for *_, c in runs)
         for variant, runs in by_variant.items():
             best = min(w for w, _, _ in runs)
@@ -189,6 +195,8 @@ def whole_command(folder: Path, log: bool) -> float:
 
 def recorder_calls(log_path: Path, folder: Path) -> dict:
     """Replay a lockstep log's steps and frames into a new recorder; cost per call [us]."""
+    from suav_sitl.commands.fly import DELIVER_STEPS
+
     log = read_log(log_path)
     samples = log.samples
     records = [{k: samples[k][i] for k in samples} for i in range(log.step_count)]
@@ -196,7 +204,12 @@ def recorder_calls(log_path: Path, folder: Path) -> dict:
     frames = list(
         zip(mav["t"], mav["data"], mav["direction"], mav["name"], mav["msg_id"], strict=True)
     )
-    step_us, frame_us = math.inf, math.inf
+    rows = [
+        (t, data, direction, name, int(msg_id), None, None)
+        for t, data, direction, name, msg_id in frames
+    ]
+    batch = max(round(DELIVER_STEPS * len(frames) / len(records)), 1)  # frames per delivery
+    step_us = frame_us = batched_us = math.inf
     for _ in range(3):
         with FlightRecorder(folder / "calls.mcap", log.scenario) as recorder:
             start = time.perf_counter()
@@ -206,11 +219,20 @@ def recorder_calls(log_path: Path, folder: Path) -> dict:
             for record in records:
                 recorder.record_step(record, record["bank_command"])
             end = time.perf_counter()
+        with FlightRecorder(folder / "calls.mcap", log.scenario) as recorder:
+            start_batched = time.perf_counter()
+            for k in range(0, len(rows), batch):
+                recorder.record_frames(rows[k : k + batch])
+                recorder.drain()
+            batched = time.perf_counter() - start_batched
         frame_us = min(frame_us, (middle - start) / max(len(frames), 1) * 1e6)
+        batched_us = min(batched_us, batched / max(len(frames), 1) * 1e6)
         step_us = min(step_us, (end - middle) / len(records) * 1e6)
     return {
         "step_us": step_us,
         "frame_us": frame_us,
+        "batched_us": batched_us,
+        "batch": batch,
         "frames_per_step": len(frames) / len(records),
         "steps": len(records),
     }
@@ -291,8 +313,10 @@ def main(argv: list[str] | None = None) -> int:
         folder = Path(tmp)
         plan = example_plan()
         steps = len(plan.samples["t"])
-        fly_lockstep(plan, folder, "bare")  # warm the caches (numba, bytecode)
-        times: dict[str, list[float]] = {"bare": [], "noop": [], "log": [], "background": []}
+        fly_lockstep(plan, folder, "plain")  # warm the caches (numba, bytecode)
+        times: dict[str, list[float]] = {
+            v: [] for v in ("none", "plain", "noop", "log", "background")
+        }
         cpus: dict[str, list[float]] = {variant: [] for variant in times}
         child_cpus: list[float] = []
         for _ in range(args.runs):
@@ -316,14 +340,15 @@ def main(argv: list[str] | None = None) -> int:
 
     median = {variant: statistics.median(values) for variant, values in times.items()}
     best = {variant: min(values) for variant, values in times.items()}
-    bare_s = median["bare"]
-    step_ms = best["bare"] / steps * 1e3
-    per_step_us = calls["step_us"] + calls["frames_per_step"] * calls["frame_us"]
+    plain_s = median["plain"]
+    step_ms = best["plain"] / steps * 1e3
+    per_step_us = calls["step_us"] + calls["frames_per_step"] * calls["batched_us"]
     labels = {
-        "bare": "no observer (`plan-and-fly` without `--log`)",
-        "noop": "an observer that does nothing (the ground link's hooks)",
-        "log": "the recorder (`plan-and-fly --log`), in process",
-        "background": "the recorder with `open_recorder(..., background=True)` (a writer process)",
+        "none": "no observer at all",
+        "plain": "`plan-and-fly`'s own observer (`plan-and-fly` without `--log`)",
+        "noop": "that and an observer that does nothing",
+        "log": "that and the recorder (`plan-and-fly --log`), in process",
+        "background": "that and the recorder in a writer process (`background=True`)",
     }
     lines = [
         "# Flight recorder benchmark",
@@ -342,22 +367,22 @@ def main(argv: list[str] | None = None) -> int:
         "machine only ever adds time, so the best run is the cleaner measure of the cost; "
         "the median is given too.",
         "",
-        "| ground link with | best [s] | vs no observer | median [s] | vs no observer |",
+        "| ground link with | best [s] | vs `plan-and-fly` | median [s] | vs `plan-and-fly` |",
         "|---|---:|---:|---:|---:|",
     ]
     for variant, label in labels.items():
         lines.append(
-            f"| {label} | {best[variant]:.3f} | {(best[variant] / best['bare'] - 1) * 100:+.1f} %"
-            f" | {median[variant]:.3f} | {(median[variant] / bare_s - 1) * 100:+.1f} % |"
+            f"| {label} | {best[variant]:.3f} | {(best[variant] / best['plain'] - 1) * 100:+.1f} %"
+            f" | {median[variant]:.3f} | {(median[variant] / plain_s - 1) * 100:+.1f} % |"
         )
     cpu = {variant: statistics.median(values) for variant, values in cpus.items()}
     child = statistics.median(child_cpus)  # the recorder does not change the child's work
-    flight_cpu = cpu["bare"] + child
+    flight_cpu = cpu["plain"] + child
 
     def cpu_share(variant: str) -> float:
         """What ``variant`` adds to the ground link's CPU, as a share of the flight's CPU
-        (both processes) without an observer [%]."""
-        return (cpu[variant] - cpu["bare"]) / flight_cpu * 100
+        (both processes) of ``plan-and-fly`` without ``--log`` [%]."""
+        return (cpu[variant] - cpu["plain"]) / flight_cpu * 100
 
     lines += [
         "",
@@ -376,13 +401,13 @@ def main(argv: list[str] | None = None) -> int:
     lines += [
         "",
         f"Budget: recording may add at most 10 % to a lockstep flight. Here the recorder adds "
-        f"{(median['log'] / bare_s - 1) * 100:+.1f} % of wall time (median), "
+        f"{(median['log'] / plain_s - 1) * 100:+.1f} % of wall time (median), "
         f"{cpu_share('log'):+.1f} % of CPU time, of which "
-        f"{cpu_share('noop'):+.1f} % is the ground link's hooks with an "
-        "observer that does nothing; "
+        f"{cpu_share('noop'):+.1f} % is the ground link's hooks for one more observer "
+        "(one that does nothing); "
         + (
             "within budget."
-            if cpu_share("log") <= 10 and median["log"] / bare_s - 1 <= 0.10
+            if cpu_share("log") <= 10 and median["log"] / plain_s - 1 <= 0.10
             else "over budget. The flight sends about "
             f"{calls['frames_per_step']:.0f} MAVLink frames per step, and each one costs the "
             "hooks and the recorder a few microseconds of Python."
@@ -412,6 +437,8 @@ def main(argv: list[str] | None = None) -> int:
         f"| `record_step` (8 messages) | {calls['step_us']:.1f} | 1 |",
         f"| `record_mavlink` (one frame) | {calls['frame_us']:.2f} | "
         f"{calls['frames_per_step']:.1f} |",
+        f"| `record_frames` of {calls['batch']} frames and a drain, as `plan-and-fly --log` "
+        f"records them, per frame | {calls['batched_us']:.2f} | {calls['frames_per_step']:.1f} |",
         f"| **per step** | **{per_step_us:.0f}** | "
         f"{per_step_us / (step_ms * 1e3) * 100:.1f} % of a {step_ms:.2f} ms lockstep step |",
         "",
@@ -423,9 +450,9 @@ def main(argv: list[str] | None = None) -> int:
             "",
             "## Before and after",
             "",
-            f"The same flights ({' / '.join(TREE_VARIANTS)}: no observer, one that does "
-            f"nothing, the recorder), flown by each tree in turn, a fresh process per tree and "
-            f"round, {args.runs} rounds; CPU as above.",
+            f"The same flights ({' / '.join(TREE_VARIANTS)}: no observer at all, "
+            "`plan-and-fly` without `--log`, and with it), flown by each tree in turn, a fresh "
+            f"process per tree and round, {args.runs} rounds; CPU as above, against `plain`.",
             "",
             *before_after,
         ]

@@ -193,13 +193,13 @@ class _RecorderObserver:
     What the vehicle sends (and what the link sends) is held, as it came, until the link
     next sends, in flight once :data:`DELIVER_STEPS` steps are held or
     :data:`DELIVER_INTERVAL` has passed: then the vehicle is working on that message (in
-    lockstep, flying its step), and the held messages go to the recorder, which encodes
-    them at once (``drain``). So the recording is done while the link would wait, not
-    between a step's telemetry and the next command, and in batches, which the recorder
-    encodes at a fraction of the cost per step (see ``tools/results/bench_record.md``). The
-    recorder's calls, their arguments and their order are those made at once. A recorder
-    call that fails loses its own message (and whatever the recorder was encoding at the
-    time); the rest stay held, and :meth:`close` delivers them, then closes the log.
+    lockstep, flying its step), and the held steps and frames go to the recorder (the
+    frames in one ``record_frames`` call), which encodes them at once (``drain``). So the
+    recording is done while the link would wait, not between a step's telemetry and the
+    next command, and in batches, which the recorder encodes at a fraction of the cost per
+    step (see ``tools/results/bench_record.md``). A recorder call that fails loses what it
+    was given (one step, or the frames of one delivery); what comes after it stays held,
+    and :meth:`close` delivers it, then closes the log.
     """
 
     def __init__(self, recorder, plan: Plan, uplink: str, downlink: str):
@@ -209,11 +209,15 @@ class _RecorderObserver:
         self.t0 = 0.0
         self.directions = {"tx": uplink, "rx": downlink}
         self.flying = False
-        self._held: deque[tuple] = deque()  # (record method, message or state, t0) to make
-        self._steps_held = 0
+        self._frames: list = []  # the link's MavlinkEvents, as they came
+        self._timed: list = []  # (frame, status text) of frames timed before the flight
+        self._steps: deque = deque()  # the vehicle's TelemetryStates
         self._delivered = time.monotonic()  # when the held messages last went
 
     def on_flight_start(self, plan, info: dict) -> None:
+        if self._frames:  # timed now, from the t0 they came with
+            self._timed += self._frame_rows(self._frames)
+            self._frames = []
         self.t0 = info["first_step"] * self.dt
         self.flying = True
 
@@ -222,52 +226,66 @@ class _RecorderObserver:
         self.deliver()
 
     def on_mavlink(self, event) -> None:
-        self._held.append((self._record_frame, event, self.t0))
+        self._frames.append(event)
         if event.direction == "tx" and (
             not self.flying
-            or self._steps_held >= DELIVER_STEPS
+            or len(self._steps) >= DELIVER_STEPS
             or time.monotonic() - self._delivered >= DELIVER_INTERVAL
         ):
             self.deliver()  # the vehicle works on what was just sent
 
     def on_telemetry(self, state) -> None:
         if self.flying:  # records before the flight (the link's first seconds) are not steps
-            self._held.append((self._record_step, state, self.t0))
-            self._steps_held += 1
+            self._steps.append(state)
 
     def deliver(self) -> None:
-        """Record the held messages and records, in order, and have the recorder encode
-        them. One is taken off only as it is recorded: if that raises, the rest stay held
-        for :meth:`close`."""
-        held = self._held
-        self._steps_held = 0
+        """Record the held steps (each taken off as it is recorded: if that raises, the rest
+        stay held for :meth:`close`), then the held frames, and have the recorder encode
+        them."""
         self._delivered = time.monotonic()
-        while held:
-            record, item, t0 = held.popleft()
-            record(item, t0)
+        steps = self._steps
+        while steps:
+            self._record_step(steps.popleft())
+        if self._frames or self._timed:
+            frames, self._timed = self._timed + self._frame_rows(self._frames), []
+            self._frames = []
+            self._record_frames(frames)
         self.recorder.drain()
 
-    def _record_frame(self, event, t0: float) -> None:
-        t = 0.0 if math.isnan(event.sim_time) else max(event.sim_time - t0, 0.0)
-        self.recorder.record_mavlink(
-            t, event.raw, self.directions[event.direction], name=event.name, msg_id=event.msg_id
-        )
-        if event.direction == "rx" and event.name == "STATUSTEXT":
-            self.recorder.event(t, event.message.text)
+    def _frame_rows(self, events: list) -> list[tuple]:
+        """(frame, status text) of each of ``events``: the frame as ``record_frames`` takes
+        it, and the text of a STATUSTEXT that the vehicle sent, else None."""
+        t0, directions = self.t0, self.directions
+        return [
+            (
+                (max(sim_time - t0, 0.0) if sim_time == sim_time else 0.0, raw,
+                 directions[side], name, msg_id, None, None),
+                message.text if name == "STATUSTEXT" and side == "rx" else None,
+            )
+            for side, name, msg_id, sim_time, _, raw, message in events
+        ]  # fmt: skip
 
-    def _record_step(self, state, t0: float) -> None:
-        record = state.record()
-        record["t"] = state.t - t0
+    def _record_frames(self, frames: list[tuple]) -> None:
+        """The frames of :meth:`_frame_rows`, then each status text as an event too."""
+        self.recorder.record_frames([frame for frame, _ in frames])
+        for frame, text in frames:
+            if text is not None:
+                self.recorder.event(frame[0], text)
+
+    def _record_step(self, state) -> None:
+        values = state.values
+        t = values["t"] - self.t0
+        record = values if t == values["t"] else {**values, "t": t}
         command = state.bank_command  # the roll the vehicle received, before its limit
         if math.isnan(command):
-            k = round(record["t"] / self.dt)
+            k = round(t / self.dt)
             command = float(self.banks[k]) if 0 <= k < len(self.banks) else None
         self.recorder.record_step(
             record,
             command,
             latitude=state.latitude_deg,
             longitude=state.longitude_deg,
-            altitude=state.z,
+            altitude=values["z"],
         )
 
     def close(self) -> None:
@@ -281,7 +299,7 @@ class _RecorderObserver:
                     break
                 except Exception as error:  # noqa: BLE001 - reported; the rest still delivered
                     warnings.warn(f"the flight recorder failed: {error!r}", stacklevel=2)
-                    if not self._held:
+                    if not (self._steps or self._frames or self._timed):
                         break
         finally:
             self.recorder.close()

@@ -169,10 +169,7 @@ def _check_shapes(layout, values, log_times, channels, sequences, flags, pool, l
         raise ValueError("log_times, flags and the string lengths must have one entry per row")
     if channels.shape != (layout.messages,) or sequences.shape != (layout.messages,):
         raise ValueError(f"channels and sequences must have {layout.messages} entries")
-    if rows and log_times.min() < 0:
-        raise ValueError("log times must not be negative (before 1970)")
-    if int(lengths.sum()) != len(pool):
-        raise ValueError("the string lengths do not add up to the string pool")
+    # The log times' signs and the string lengths' sum are checked by the loop itself.
 
 
 def string_table(strings: list[bytes]) -> tuple[bytes, np.ndarray]:
@@ -209,9 +206,24 @@ def _copy(out, pos, source, start, length):
 
 
 @numba.njit(cache=True)
+def _check_rows(log_times, lengths, pool_size):
+    """What ``_check_shapes`` leaves to the compiled loop: it is cheaper here."""
+    total = 0
+    for i in range(log_times.size):
+        if log_times[i] < 0:
+            raise ValueError("log times must not be negative (before 1970)")
+        if lengths[i, 0] < 0 or lengths[i, 1] < 0:
+            raise ValueError("the string lengths must not be negative")
+        total += lengths[i, 0] + lengths[i, 1]
+    if total != pool_size:
+        raise ValueError("the string lengths do not add up to the string pool")
+
+
+@numba.njit(cache=True)
 def _encode(
     program, pool, bits, log_times, flags, strings, lengths, channels, sequences, out, offsets
 ):
+    _check_rows(log_times, lengths, strings.size)
     timestamp = np.empty(_TIMESTAMP_ROOM, dtype=np.uint8)
     pos = 0
     string = 0  # where the row's first byte string starts in ``strings``

@@ -13,7 +13,7 @@ Both satisfy :class:`Recorder`; :func:`open_recorder` makes either one::
 from __future__ import annotations
 
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -78,6 +78,8 @@ class Recorder(Protocol):
         system_id: int | None = None,
         component_id: int | None = None,
     ) -> None: ...
+
+    def record_frames(self, frames: Iterable[tuple]) -> None: ...
 
     def record_mavlink_message(self, t: float, message, direction: str) -> None: ...
 
@@ -153,6 +155,22 @@ class RecorderBase(SafePointSignals):
         commands = samples["bank"] if bank_commands is None else np.asarray(bank_commands)
         for k in range(len(samples["t"])):
             self.record_step(record_at(samples, k), commands[k])
+
+    def record_frames(self, frames: Iterable[tuple]) -> None:
+        """Many MAVLink frames, in order; each a tuple of :meth:`record_mavlink`'s arguments,
+        ``(t, data, direction, name, msg_id, system_id, component_id)``, with None for a
+        name or id to be read from the frame. One call instead of one per frame, which a
+        link with a batch of frames in hand makes to spare its calls."""
+        for t, data, direction, name, msg_id, system_id, component_id in frames:
+            self.record_mavlink(
+                t,
+                data,
+                direction,
+                name=name,
+                msg_id=msg_id,
+                system_id=system_id,
+                component_id=component_id,
+            )
 
     def record_mavlink_message(self, t: float, message, direction: str) -> None:
         """A pymavlink message object, after it was packed or parsed (uses its buffer)."""

@@ -14,6 +14,7 @@ import math
 import struct
 from operator import itemgetter
 
+import numba
 import numpy as np
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 
@@ -25,10 +26,12 @@ from suav_sitl.scenario import Scenario
 from suav_sitl.solar import SunPosition
 from suav_sitl.wind import from_direction
 
-#: The kinds of queue entries: (STEP, record, bank_command, bank_limit, latitude,
-#: longitude, altitude) and (FRAME, t, data, direction, name, msg_id, system_id,
-#: component_id), with the arguments of ``record_step`` and ``record_mavlink``.
-STEP, FRAME = object(), object()
+#: The kinds of queue entries, with the arguments of ``record_step`` and ``record_mavlink``:
+#: (STEP, numbers, fix): the record's values of :data:`STEP_RECORD_NAMES`, then those of
+#: :data:`STEP_OPTIONS`; and the fix as given where a part of it is missing (None), else
+#: None. (FRAMES, frames): a list of frames, each a tuple of ``record_mavlink``'s
+#: arguments (t, data, direction, name, msg_id, system_id, component_id).
+STEP, FRAMES = object(), object()
 
 
 def _record_names(topic: str, message: str) -> tuple[str, ...]:
@@ -122,6 +125,11 @@ def ns(t: float) -> int:
     return int(round(float(t) * 1e9))
 
 
+def _nanoseconds(times: np.ndarray) -> np.ndarray:
+    """:func:`ns` of each of ``times`` [s], as int64 (rounded half to even, as ``round``)."""
+    return np.rint(times * 1e9).astype(np.int64)
+
+
 #: The columns of a step's row for :func:`step_layout`: position east, north, up [m]
 #: (``/vehicle/pose``'s x, y, z in ``enu``), its orientation, the fix, then the flight
 #: record's values of each message, in the message's order.
@@ -138,6 +146,111 @@ STEP_COLUMNS = (
     *WIND_NAMES,
     *("wind_speed", "wind_from"),
 )
+
+
+#: The flight record's fields that a step's messages carry: ``record_step`` takes their
+#: values from the record, in this order, into its queue (see :data:`STEP`), followed by
+#: :data:`STEP_OPTIONS`.
+STEP_RECORD_NAMES = tuple(
+    dict.fromkeys(
+        (
+            *("t", "x", "y", "z", "heading", "bank"),
+            *_record_names(TOPIC_ENERGY, "Energy"),
+            *_record_names(TOPIC_SUN, "Sun"),
+            *WIND_NAMES,
+            *("shadow", "shadow_caster", "sun_elevation", "sun_azimuth"),
+        )
+    )
+)
+#: ``record_step``'s bank command and limit, and the fix (NaN where it is not given).
+STEP_OPTIONS = ("command", "limit", "latitude", "longitude", "altitude")
+#: A record's values of :data:`STEP_RECORD_NAMES`, as a tuple.
+step_record_values = itemgetter(*STEP_RECORD_NAMES)
+
+
+def queued_step(record, bank_command, bank_limit, fix: tuple, max_bank: float) -> tuple:
+    """The queue entry (:data:`STEP`) of ``record_step``'s arguments: its values of the
+    record, its bank command (default: the bank flown), its bank limit (default:
+    ``max_bank``) and its fix (latitude, longitude, altitude), NaN where not given."""
+    lacking = None in fix  # filled in with the batch (see StepEncoder.encode_steps)
+    return (
+        STEP,
+        (
+            *step_record_values(record),
+            record["bank"] if bank_command is None else bank_command,
+            max_bank if bank_limit is None else bank_limit,
+            *((math.nan if v is None else v for v in fix) if lacking else fix),
+        ),
+        fix if lacking else None,
+    )
+
+
+# Where each number is: in a queued step's numbers (record values, then options), and in
+# its row (STEP_COLUMNS). The compiled loop below takes these as constants.
+_AT = {name: k for k, name in enumerate((*STEP_RECORD_NAMES, *STEP_OPTIONS))}
+_COLUMN = {name: k for k, name in enumerate(STEP_COLUMNS)}
+_COPIED = (
+    *(("t", "t"), ("east", "y"), ("north", "x"), ("up", "z")),
+    *((n, n) for n in _record_names(TOPIC_ENERGY, "Energy")),
+    *((n, n) for n in _record_names(TOPIC_SUN, "Sun")),
+    *(("bank", "bank"), ("heading", "heading")),
+    *((n, n) for n in (*WIND_NAMES, *STEP_OPTIONS)),
+)
+_COPY_TO = np.array([_COLUMN[column] for column, _ in _COPIED], dtype=np.int64)
+_COPY_FROM = np.array([_AT[name] for _, name in _COPIED], dtype=np.int64)
+_QX, _QY, _QZ, _QW = (_COLUMN[c] for c in ("qx", "qy", "qz", "qw"))
+_WIND_SPEED, _WIND_FROM = _COLUMN["wind_speed"], _COLUMN["wind_from"]
+_T, _HEADING, _BANK = _AT["t"], _AT["heading"], _AT["bank"]
+_NORTH, _EAST = _AT[WIND_NAMES[0]], _AT[WIND_NAMES[1]]
+_SHADOW, _CASTER = _AT["shadow"], _AT["shadow_caster"]
+_ELEVATION, _AZIMUTH = _AT["sun_elevation"], _AT["sun_azimuth"]
+_ROW_WIDTH = len(STEP_COLUMNS)
+
+
+@numba.njit(cache=True)
+def _prepare_steps(numbers, origin, sun, update):
+    """The batch encoder's inputs for queued steps' ``numbers`` (steps, record values and
+    options; see :data:`STEP_OPTIONS`), as the per-message encoders compute them.
+
+    Returns their rows (:data:`STEP_COLUMNS`), log times [ns] (``origin + ns(t)``), shadow
+    flags, casting buildings, whether each has a wind (its speed and direction, 0 here,
+    are for Python's ``math.hypot``, which is not libm's), and the steps where the shadow
+    scene is to be redrawn: where the sun has moved ``update`` [rad] since the last scene,
+    ``sun`` (1 and its elevation and azimuth [rad], or 0), which is updated.
+    """
+    n = numbers.shape[0]
+    rows = np.empty((n, _ROW_WIDTH))
+    log_times = np.empty(n, dtype=np.int64)
+    flags = np.empty(n, dtype=np.uint8)
+    casters = np.empty(n, dtype=np.int64)
+    windy = np.zeros(n, dtype=np.bool_)
+    redraws = np.empty(n, dtype=np.int64)
+    redrawn = 0
+    for i in range(n):
+        step = numbers[i]
+        for k in range(_COPY_TO.size):
+            rows[i, _COPY_TO[k]] = step[_COPY_FROM[k]]
+        half_yaw, half_roll = 0.5 * (math.pi / 2 - step[_HEADING]), 0.5 * step[_BANK]
+        cy, sy = math.cos(half_yaw), math.sin(half_yaw)
+        cr, sr = math.cos(half_roll), math.sin(half_roll)
+        rows[i, _QX], rows[i, _QY], rows[i, _QZ], rows[i, _QW] = cy * sr, sy * sr, sy * cr, cy * cr
+        rows[i, _WIND_SPEED] = rows[i, _WIND_FROM] = 0.0
+        windy[i] = step[_NORTH] != 0.0 or step[_EAST] != 0.0
+        log_times[i] = origin + np.int64(np.rint(step[_T] * 1e9))
+        flags[i] = 1 if step[_SHADOW] != 0.0 else 0
+        if not np.isfinite(step[_CASTER]):
+            raise ValueError("a step's shadow_caster must be a building's index, or -1")
+        casters[i] = np.int64(step[_CASTER])
+        elevation, azimuth = step[_ELEVATION], step[_AZIMUTH]
+        if (
+            sun[0] == 0.0
+            or abs(elevation - sun[1]) >= update
+            or abs(azimuth - sun[2]) >= update  # scene.sun_moved
+        ):
+            sun[0], sun[1], sun[2] = 1.0, elevation, azimuth
+            redraws[redrawn] = i
+            redrawn += 1
+    return rows, log_times, flags, casters, windy, redraws[:redrawn]
 
 
 def step_layout(pose_frame: bytes, fix_frame: bytes, fix_color: bytes) -> Layout:
@@ -193,7 +306,7 @@ class StepEncoder:
         self.shadow_update = float(shadow_update)
         self.origin = int(origin)
         self._frame = LocalFrame(scenario.site.latitude_deg, scenario.site.longitude_deg)
-        self._max_bank = float(scenario.aircraft.max_bank)
+        self.max_bank = float(scenario.aircraft.max_bank)  #: a step's default bank limit [rad]
         self._layout = step_layout(
             wire.frame_field(scene.FRAME_ID, "pose"),
             wire.frame_field(scene.FRAME_ID, "fix"),
@@ -204,7 +317,8 @@ class StepEncoder:
         }
         self._shadow_tails[-1] = wire.shadow_tail(-1, "")
         self._mavlink_heads: dict[tuple, bytes] = {}
-        self._shadow_sun: tuple[float, float] | None = None  # sun of the last shadow scene
+        #: The sun of the last shadow scene: 1, elevation, azimuth [rad]; 0 before the first.
+        self._shadow_sun = np.zeros(3)
 
     def encode_steps(
         self, steps: list[tuple], channels: tuple[int, ...], sequences: list[int]
@@ -212,60 +326,67 @@ class StepEncoder:
         """The records of queued ``steps`` (see :data:`STEP`) on ``channels`` (one per
         message of :func:`step_layout`), numbered from ``sequences``; their log times [ns];
         and (log time, sun) where the shadow scene is to be redrawn."""
-        rows, log_times, flags, tails, shadows = [], [], [], [], []
-        origin, max_bank, update = self.origin, self._max_bank, self.shadow_update
-        for step, fix in zip(steps, self._fixes(steps), strict=True):
-            _, record, bank_command, bank_limit = step[:4]
-            t = float(record["t"])
-            t_ns = origin + ns(t)
-            heading, bank = float(record["heading"]), float(record["bank"])
-            half_yaw, half_roll = 0.5 * (math.pi / 2 - heading), 0.5 * bank
-            cy, sy = math.cos(half_yaw), math.sin(half_yaw)
-            cr, sr = math.cos(half_roll), math.sin(half_roll)
-            rows.append(
-                (
-                    t,
-                    float(record["y"]),
-                    float(record["x"]),
-                    float(record["z"]),
-                    *(cy * sr, sy * sr, sy * cr, cy * cr),  # yaw about z, then roll about x
-                    *fix,
-                    *_energy_values(record),
-                    *_sun_values(record),
-                    bank if bank_command is None else float(bank_command),
-                    bank,
-                    heading,
-                    max_bank if bank_limit is None else float(bank_limit),
-                    *wind_message_values(record),
-                )
-            )
-            log_times.append(t_ns)
-            flags.append(1 if record["shadow"] else 0)
-            tails += (self._shadow_tail(int(record["shadow_caster"])), b"")
-            sun = (float(record["sun_elevation"]), float(record["sun_azimuth"]))
-            if self._shadow_sun is None or scene.sun_moved(self._shadow_sun, sun, update):
-                self._shadow_sun = sun
-                shadows.append((t_ns, SunPosition(np.float64(sun[0]), np.float64(sun[1]))))
+        numbers = _numbers([step[1] for step in steps])
+        lacking = [k for k, step in enumerate(steps) if step[2] is not None]
+        if lacking:
+            self._fill_fixes(numbers, [steps[k][2] for k in lacking], lacking)
+        rows, log_times, flags, casters, windy, redraws = _prepare_steps(
+            numbers, self.origin, self._shadow_sun, self.shadow_update
+        )
+        for k in np.flatnonzero(windy).tolist():
+            north, east = float(numbers[k, _NORTH]), float(numbers[k, _EAST])
+            rows[k, _WIND_SPEED] = math.hypot(north, east)
+            rows[k, _WIND_FROM] = from_direction(north, east)
+        tails, strings = self._shadow_tails, []
+        for caster in casters.tolist():
+            tail = tails.get(caster)
+            if tail is None:
+                tail = tails[caster] = wire.shadow_tail(caster, "")
+            strings += (tail, b"")
         encoded = encode_rows(
             self._layout,
-            _numbers(rows),
-            np.array(log_times, dtype=np.int64),
+            rows,
+            log_times,
             np.array(channels, dtype=np.int64),
             np.array(sequences, dtype=np.int64),
-            flags=np.array(flags, dtype=np.uint8),
-            strings=string_table(tails),
+            flags=flags,
+            strings=string_table(strings),
         )
-        return encoded, log_times, shadows
+        shadows = [
+            (int(log_times[k]), SunPosition(numbers[k, _ELEVATION], numbers[k, _AZIMUTH]))
+            for k in redraws.tolist()
+        ]
+        return encoded, log_times.tolist(), shadows
+
+    def _fill_fixes(self, numbers: np.ndarray, fixes: list[tuple], rows: list[int]) -> None:
+        """The fixes of ``rows`` of ``numbers`` that lack a part (``fixes``: as given, None
+        for a missing part), as ``record_step`` fills them in: the local position converted
+        about the site (the ground there at height 0), in one call for the steps that lack
+        a latitude or longitude; an altitude alone missing is z."""
+        x, y, z = (numbers[rows, _AT[axis]] for axis in "xyz")
+        converting = [k for k, fix in enumerate(fixes) if fix[0] is None or fix[1] is None]
+        converted = {}
+        if converting:
+            geodetic = self._frame.to_geodetic(x[converting], y[converting], z[converting])
+            latitude, longitude, height = (v.tolist() for v in geodetic)
+            converted = dict(
+                zip(converting, zip(latitude, longitude, height, strict=True), strict=True)
+            )
+        fix_at = [_AT[name] for name in ("latitude", "longitude", "altitude")]
+        for k, (row, fix) in enumerate(zip(rows, fixes, strict=True)):
+            defaults = converted.get(k, (None, None, float(z[k])))
+            numbers[row, fix_at] = [
+                d if v is None else v for v, d in zip(fix, defaults, strict=True)
+            ]
 
     def encode_frames(
         self, frames: list[tuple], channel: int, sequence: int
     ) -> tuple[Encoded, list[int]]:
-        """The ``suav_sitl.MavlinkFrame`` records of queued ``frames`` (see :data:`STEP`) on
-        ``channel``, numbered from ``sequence``; and their log times [ns]."""
+        """The ``suav_sitl.MavlinkFrame`` records of queued ``frames`` (see :data:`FRAMES`)
+        on ``channel``, numbered from ``sequence``; and their log times [ns]."""
         heads = self._mavlink_heads
-        times, log_times, strings = [], [], []  # strings: each frame's head, then its data
-        last_t, t_ns, origin = None, 0, self.origin
-        for _, t, data, direction, name, msg_id, system_id, component_id in frames:
+        strings = []  # each frame's head, then its data
+        for _, data, direction, name, msg_id, system_id, component_id in frames:
             head = None
             if system_id is None or component_id is None or msg_id is None:
                 if len(data) >= 10 and data[0] == 0xFD:  # MAVLink 2: read the header here
@@ -282,53 +403,18 @@ class StepEncoder:
             if head is None:
                 key = (direction, name, msg_id, system_id, component_id)
                 head = heads.get(key) or self._mavlink_head(data, *key)
-            if t != last_t:  # the frames of one step share their time
-                last_t = t
-                t_ns = origin + ns(t)
-            times.append(t)
-            log_times.append(t_ns)
             strings += (head, data)
+        times = np.array([frame[0] for frame in frames], dtype=np.float64)
+        log_times = self.origin + _nanoseconds(times)
         encoded = encode_rows(
             FRAME_LAYOUT,
-            np.array(times, dtype=np.float64).reshape(-1, 1),
-            np.array(log_times, dtype=np.int64),
+            times.reshape(-1, 1),
+            log_times,
             np.array([channel], dtype=np.int64),
             np.array([sequence], dtype=np.int64),
             strings=string_table(strings),
         )
-        return encoded, log_times
-
-    def _shadow_tail(self, caster: int) -> bytes:
-        tail = self._shadow_tails.get(caster)
-        if tail is None:
-            tail = self._shadow_tails[caster] = wire.shadow_tail(caster, "")
-        return tail
-
-    def _fixes(self, steps: list[tuple]) -> list[tuple[float, float, float]]:
-        """(latitude, longitude, altitude) of queued steps: the given ones, else the local
-        position converted about the site (the ground there at height 0), in one call for
-        the steps that lack a latitude or longitude; an altitude alone missing is z."""
-        lacking = [step for step in steps if step[4] is None or step[5] is None]
-        converted = iter(())
-        if lacking:
-            xyz = np.array([[s[1]["x"], s[1]["y"], s[1]["z"]] for s in lacking], dtype=float)
-            lat, lon, height = (v.tolist() for v in self._frame.to_geodetic(*xyz.T))
-            converted = zip(lat, lon, height, strict=True)
-        fixes = []
-        for step in steps:
-            latitude, longitude, altitude = step[4:7]
-            if latitude is None or longitude is None:
-                fix = next(converted)
-                if latitude is None and longitude is None and altitude is None:
-                    fixes.append(fix)  # the common case of a record without a fix
-                    continue
-                latitude = fix[0] if latitude is None else latitude
-                longitude = fix[1] if longitude is None else longitude
-                altitude = fix[2] if altitude is None else altitude
-            elif altitude is None:
-                altitude = float(step[1]["z"])
-            fixes.append((latitude, longitude, altitude))
-        return fixes
+        return encoded, log_times.tolist()
 
     def _mavlink_head(self, data, direction, name, msg_id, system_id, component_id) -> bytes:
         """The direction, name and id fields of a frame, cached; ids not given are read

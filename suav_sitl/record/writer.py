@@ -66,7 +66,7 @@ import contextlib
 import json
 import threading
 from collections import deque
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from threading import get_ident
 from time import monotonic
@@ -102,7 +102,7 @@ from suav_sitl.record.metadata import (
     status_metadata,
 )
 from suav_sitl.record.recorder import DIRECTIONS, DOWNLINK, UPLINK, RecorderBase
-from suav_sitl.record.steps import FRAME, STEP, StepEncoder, ns
+from suav_sitl.record.steps import FRAMES, STEP, StepEncoder, ns, queued_step
 from suav_sitl.scenario import Scenario
 from suav_sitl.sun import SunPosition
 
@@ -162,6 +162,7 @@ DEFAULT_CHUNK_SIZE = 256 * 1024
 DEFAULT_FLUSH_INTERVAL = 1.0
 #: Republish the shadow regions and the sun arrow once the sun has moved this far [rad].
 DEFAULT_SHADOW_UPDATE = scene.SCENE.shadow_update
+_SIDES = frozenset(DIRECTIONS)
 _COMPRESSIONS = {"zstd": "zstd", "lz4": "lz4", "none": ""}
 _LEVELS = {
     "debug": Log.DEBUG,
@@ -233,7 +234,7 @@ class FlightRecorder(RecorderBase):
         self.log_time_origin = log_time_origin(scenario)
         self._encoder = StepEncoder(scenario, shadow_update, self.log_time_origin)
         self._queue: deque = deque()  # steps and frames not yet encoded (see record_step)
-        self._queued_steps = 0
+        self._queued_steps = self._queued_frames = 0
         self._step_channels: tuple[int, ...] | None = None
         #: Shadow scenes drawn ahead of the flight, by sun (elevation, azimuth) [rad].
         self._shadow_scenes: dict[tuple[float, float], SceneUpdate] = {}
@@ -501,11 +502,17 @@ class FlightRecorder(RecorderBase):
         """
         if self._closed:
             raise ValueError(f"{self.path}: the flight recorder is closed")
-        # Queued (a copy of the record: its values are numbers) and encoded in bulk with the
+        # Queued (the record's values that the messages carry) and encoded in bulk with the
         # frames, every few steps: in a lockstep loop a warm batch costs a fraction of the same
         # work done cold, step by step, between the other process's turns.
         self._queue.append(
-            (STEP, dict(record), bank_command, bank_limit, latitude, longitude, altitude)
+            queued_step(
+                record,
+                bank_command,
+                bank_limit,
+                (latitude, longitude, altitude),
+                self._encoder.max_bank,
+            )
         )
         self.step_count += 1
         self._queued_steps += 1
@@ -533,20 +540,38 @@ class FlightRecorder(RecorderBase):
         not given, and the name is looked up in pymavlink's ardupilotmega dialect.
         """
         self._check_direction(direction)
+        self._queue_frames([(t, bytes(data), direction, name, msg_id, system_id, component_id)])
+
+    def record_frames(self, frames: Iterable[tuple]) -> None:
+        """Many MAVLink frames, in order; each a tuple of :meth:`record_mavlink`'s
+        arguments, ``(t, data, direction, name, msg_id, system_id, component_id)``, with
+        None for a name or id to be read from the frame. One call instead of one per frame:
+        ``plan-and-fly --log`` hands the recorder its frames so, a batch at a time."""
+        frames = list(frames)
+        odd = [f for f in frames if len(f) != 7 or type(f[1]) is not bytes or f[2] not in _SIDES]
+        if odd:  # rare: a copy of each data that is not bytes, or the error
+            for frame in odd:
+                if len(frame) != 7:
+                    raise ValueError(f"a frame is a tuple of 7 values, not {len(frame)}")
+                self._check_direction(frame[2])
+            frames = [(t, bytes(data), *rest) for t, data, *rest in frames]
+        self._queue_frames(frames)
+
+    def _queue_frames(self, frames: list[tuple]) -> None:
         if self._closed:
             raise ValueError(f"{self.path}: the flight recorder is closed")
-        # Queued as is and encoded in bulk with the steps: a frame costs the link loop one
-        # append. deque.append is atomic, so any thread may call this.
-        queue = self._queue
-        queue.append((FRAME, t, bytes(data), direction, name, msg_id, system_id, component_id))
-        self.mavlink_count += 1
-        if len(queue) >= _QUEUE_LIMIT:
+        # Queued as they are and encoded in bulk with the steps: a frame costs the link loop
+        # one append. deque.append is atomic, so any thread may call this.
+        self._queue.append((FRAMES, frames))
+        self.mavlink_count += len(frames)
+        self._queued_frames += len(frames)
+        if self._queued_frames >= _QUEUE_LIMIT:
             self._drain_now()
 
     def _drain(self) -> None:
         """Encode and write the queued steps and MAVLink frames (lock held)."""
         queue = self._queue
-        self._queued_steps = 0
+        self._queued_steps = self._queued_frames = 0
         if not queue:
             return
         entries = [queue.popleft() for _ in range(len(queue))]
@@ -565,7 +590,7 @@ class FlightRecorder(RecorderBase):
                 self._sequence[channel] += len(steps)
             for t_ns, sun in shadows:
                 self._write(TOPIC_SHADOWS, self._shadows_update(sun, t_ns), t_ns)
-        frames = [entry for entry in entries if entry[0] is FRAME]
+        frames = [frame for entry in entries if entry[0] is FRAMES for frame in entry[1]]
         if frames:
             channel = self._channel(TOPIC_MAVLINK, schemas.MavlinkFrame)
             encoded, log_times = self._encoder.encode_frames(
