@@ -26,7 +26,7 @@ def _add_rows(writer, layout, channels, sequences, log_times, values, strings=No
         np.array([sequences[c] for c in channels], dtype=np.int64),
         strings=None if strings is None else string_table(strings),
     )
-    writer.add_records(encoded, channels, log_times)
+    writer.add_records(encoded, channels, np.array(log_times, dtype=np.int64))
     for channel in channels:
         sequences[channel] += len(log_times)
 
@@ -90,3 +90,56 @@ def test_a_chunk_reaches_the_stream_once_compressed():
         writer.finish()
     in_line, in_thread = streams
     assert in_thread == in_line and len(in_line) > 150
+
+
+def _chunks_and_indexes(data: bytes) -> list[tuple[list, list]]:
+    """Each chunk's messages, (channel, log time, offset) in the chunk's order, and the
+    message index records after it, (channel, [(log time, offset)]) in the file's order."""
+    from mcap.records import Chunk, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    out = []
+    for record in StreamReader(io.BytesIO(data), emit_chunks=True).records:
+        if isinstance(record, Chunk):
+            records, messages, pos = record.data, [], 0  # uncompressed (compression "")
+            while pos < len(records):
+                opcode, length = records[pos], int.from_bytes(records[pos + 1 : pos + 9], "little")
+                if opcode == 0x05:
+                    channel = int.from_bytes(records[pos + 9 : pos + 11], "little")
+                    log_time = int.from_bytes(records[pos + 15 : pos + 23], "little")
+                    messages.append((channel, log_time, pos))
+                pos += 9 + length
+            out.append((messages, []))
+        elif isinstance(record, MessageIndex):
+            out[-1][1].append((record.channel_id, list(record.records)))
+    return out
+
+
+def test_message_indexes_follow_the_messages_however_they_were_added():
+    """Batches and single messages, on the same channel and on others, in one chunk: each
+    channel's index lists its messages in order, the channels in the order they came."""
+    stream = io.BytesIO()
+    writer = ChunkedWriter(stream, chunk_size=10**6, compression="")
+    writer.start()
+    schema = writer.register_schema("s", "jsonschema", b"{}")
+    a, b, c = (writer.register_channel(f"/{n}", "json", schema) for n in "abc")
+    sequences = dict.fromkeys((a, b, c), 0)
+    writer.add_message(c, 7, b"single", 7)
+    _add_rows(writer, _TAIL, (b,), sequences, [5, 3], [])
+    _add_rows(writer, _ROW, (a, b, c), sequences, [9], [1.0], [b"x", b"y"])
+    writer.add_message(b, 2, b"single", 2)
+    _add_rows(writer, _TAIL, (b,), sequences, [8], [])
+    writer.flush()
+    writer.add_message(a, 11, b"next chunk", 11)
+    writer.finish()
+    chunks = _chunks_and_indexes(stream.getvalue())
+    assert len(chunks) == 2
+    for messages, indexes in chunks:
+        expected = {}
+        for channel, log_time, offset in messages:
+            expected.setdefault(channel, []).append((log_time, offset))
+        assert indexes == list(expected.items())
+    assert [channel for channel, _ in chunks[0][1]] == [c, b, a]
+    summary = make_reader(io.BytesIO(stream.getvalue())).get_summary()
+    assert summary.statistics.channel_message_counts == {c: 2, b: 5, a: 2}
+    assert (summary.statistics.message_start_time, summary.statistics.message_end_time) == (2, 11)

@@ -210,14 +210,13 @@ class _RecorderObserver:
         self.directions = {"tx": uplink, "rx": downlink}
         self.flying = False
         self._frames: list = []  # the link's MavlinkEvents, as they came
-        self._timed: list = []  # (frame, status text) of frames timed before the flight
+        self._rows: list[tuple] = []  # frames timed (see _time_frames), for record_frames
+        self._texts: list[tuple[float, str]] = []  # and the vehicle's status texts
         self._steps: deque = deque()  # the vehicle's TelemetryStates
         self._delivered = time.monotonic()  # when the held messages last went
 
     def on_flight_start(self, plan, info: dict) -> None:
-        if self._frames:  # timed now, from the t0 they came with
-            self._timed += self._frame_rows(self._frames)
-            self._frames = []
+        self._time_frames()  # those that came before, from the t0 they came with
         self.t0 = info["first_step"] * self.dt
         self.flying = True
 
@@ -246,31 +245,32 @@ class _RecorderObserver:
         steps = self._steps
         while steps:
             self._record_step(steps.popleft())
-        if self._frames or self._timed:
-            frames, self._timed = self._timed + self._frame_rows(self._frames), []
-            self._frames = []
-            self._record_frames(frames)
+        self._time_frames()
+        if self._rows:
+            rows, texts = self._rows, self._texts
+            self._rows, self._texts = [], []
+            self.recorder.record_frames(rows)
+            for t, text in texts:
+                self.recorder.event(t, text)
         self.recorder.drain()
 
-    def _frame_rows(self, events: list) -> list[tuple]:
-        """(frame, status text) of each of ``events``: the frame as ``record_frames`` takes
-        it, and the text of a STATUSTEXT that the vehicle sent, else None."""
-        t0, directions = self.t0, self.directions
-        return [
-            (
-                (max(sim_time - t0, 0.0) if sim_time == sim_time else 0.0, raw,
-                 directions[side], name, msg_id, None, None),
-                message.text if name == "STATUSTEXT" and side == "rx" else None,
-            )
-            for side, name, msg_id, sim_time, _, raw, message in events
+    def _time_frames(self) -> None:
+        """The held events as ``record_frames`` takes them, timed from the flight's start
+        (NaN and earlier times are 0), and the vehicle's STATUSTEXTs for ``event``."""
+        if not self._frames:
+            return
+        t0, directions, events = self.t0, self.directions, self._frames
+        self._frames = []
+        self._rows += [
+            (sim_time - t0 if sim_time > t0 else 0.0, raw, directions[side], name, msg_id,
+             None, None)
+            for side, name, msg_id, sim_time, _, raw, _ in events
         ]  # fmt: skip
-
-    def _record_frames(self, frames: list[tuple]) -> None:
-        """The frames of :meth:`_frame_rows`, then each status text as an event too."""
-        self.recorder.record_frames([frame for frame, _ in frames])
-        for frame, text in frames:
-            if text is not None:
-                self.recorder.event(frame[0], text)
+        self._texts += [
+            (e.sim_time - t0 if e.sim_time > t0 else 0.0, e.message.text)
+            for e in events
+            if e.name == "STATUSTEXT" and e.direction == "rx"
+        ]
 
     def _record_step(self, state) -> None:
         values = state.values
@@ -299,7 +299,7 @@ class _RecorderObserver:
                     break
                 except Exception as error:  # noqa: BLE001 - reported; the rest still delivered
                     warnings.warn(f"the flight recorder failed: {error!r}", stacklevel=2)
-                    if not (self._steps or self._frames or self._timed):
+                    if not (self._steps or self._frames or self._rows):
                         break
         finally:
             self.recorder.close()

@@ -109,10 +109,12 @@ class Layout:
 @dataclass
 class Encoded:
     """MCAP message records, back to back in ``data``; ``offsets[i, m]`` is where row i's
-    message m starts in it."""
+    message m starts in it (int64)."""
 
     data: memoryview
     offsets: np.ndarray
+    start_time: int  # the earliest log time [ns] of the records
+    end_time: int  # and the latest
 
 
 def encode_rows(
@@ -144,7 +146,7 @@ def encode_rows(
     room = rows * layout.row_room + layout.string_uses * len(pool)
     out = np.empty(room, dtype=np.uint8)
     offsets = np.empty((rows, layout.messages), dtype=np.int64)
-    end = _encode(
+    end, start_time, end_time = _encode(
         layout.program,
         layout.pool,
         np.ascontiguousarray(values, dtype=np.float64).view(np.int64),
@@ -157,7 +159,7 @@ def encode_rows(
         out,
         offsets,
     )
-    return Encoded(memoryview(out)[:end], offsets)
+    return Encoded(memoryview(out)[:end], offsets, int(start_time), int(end_time))
 
 
 def _check_shapes(layout, values, log_times, channels, sequences, flags, pool, lengths) -> None:
@@ -207,9 +209,13 @@ def _copy(out, pos, source, start, length):
 
 @numba.njit(cache=True)
 def _check_rows(log_times, lengths, pool_size):
-    """What ``_check_shapes`` leaves to the compiled loop: it is cheaper here."""
-    total = 0
+    """What ``_check_shapes`` leaves to the compiled loop, which is cheaper here; the
+    earliest and latest log times (0 for no rows)."""
+    total, start_time, end_time = 0, 0, 0
+    if log_times.size:
+        start_time = end_time = log_times[0]
     for i in range(log_times.size):
+        start_time, end_time = min(start_time, log_times[i]), max(end_time, log_times[i])
         if log_times[i] < 0:
             raise ValueError("log times must not be negative (before 1970)")
         if lengths[i, 0] < 0 or lengths[i, 1] < 0:
@@ -217,13 +223,14 @@ def _check_rows(log_times, lengths, pool_size):
         total += lengths[i, 0] + lengths[i, 1]
     if total != pool_size:
         raise ValueError("the string lengths do not add up to the string pool")
+    return start_time, end_time
 
 
 @numba.njit(cache=True)
 def _encode(
     program, pool, bits, log_times, flags, strings, lengths, channels, sequences, out, offsets
 ):
-    _check_rows(log_times, lengths, strings.size)
+    start_time, end_time = _check_rows(log_times, lengths, strings.size)
     timestamp = np.empty(_TIMESTAMP_ROOM, dtype=np.uint8)
     pos = 0
     string = 0  # where the row's first byte string starts in ``strings``
@@ -268,4 +275,4 @@ def _encode(
                 pos = _copy(out, pos, strings, starts[a], lengths[i, a])
         if start >= 0:
             _put(out, start + 1, pos - start - 9, 8)
-    return pos
+    return pos, start_time, end_time

@@ -90,13 +90,13 @@ class DirectFile:
 @dataclass
 class _ClosedChunk:
     """A chunk closed by :meth:`ChunkedWriter.flush`: its records, time range [ns] and
-    message indexes (channel: log times, offsets), and its compression under way."""
+    message indexes (channel: log times, offsets; see ``ChunkedWriter._chunk_index``), and
+    its compression under way."""
 
     records: bytes
     start: int
     end: int
-    index_times: dict[int, list[int]]
-    index_offsets: dict[int, list[int]]
+    index: dict[int, tuple[np.ndarray, np.ndarray]]
     packed: Future | None = None  # (compressed records, CRC-32 of the records)
 
 
@@ -145,6 +145,8 @@ class ChunkedWriter:
         self._chunk_messages = 0
         self._index_times: dict[int, list[int]] = defaultdict(list)
         self._index_offsets: dict[int, list[int]] = defaultdict(list)
+        #: The chunk's batches of records: (channels, log times, offsets, where it begins).
+        self._batches: list[tuple[tuple[int, ...], np.ndarray, np.ndarray, int]] = []
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
         self._message_counts: dict[int, int] = defaultdict(int)
@@ -228,7 +230,6 @@ class ChunkedWriter:
             publish_time,
         )
         chunk += data
-        self._message_counts[channel_id] += 1
         self._close_message_run(log_time, log_time, 1)
 
     def _close_message_run(self, start: int, end: int, count: int) -> None:
@@ -244,23 +245,49 @@ class ChunkedWriter:
             self.flush()
 
     def add_records(
-        self, encoded: Encoded, channels: tuple[int, ...], log_times: list[int]
+        self, encoded: Encoded, channels: tuple[int, ...], log_times: np.ndarray
     ) -> None:
         """Add message records already encoded (a ``layout.Encoded``): row i's message m is
-        on ``channels[m]`` at ``log_times[i]``."""
-        if not log_times:
+        on ``channels[m]`` at ``log_times[i]`` (int64). Their message indexes are made when
+        the chunk closes, for all its batches at once."""
+        rows = len(log_times)
+        if not rows:
             return
         if self._pending:
             self._write_packed()
-        chunk = self._chunk
-        by_channel = (encoded.offsets.T + len(chunk)).tolist()
-        chunk += encoded.data
-        times, offsets, counts = self._index_times, self._index_offsets, self._message_counts
-        for channel, channel_offsets in zip(channels, by_channel, strict=True):
-            times[channel].extend(log_times)
-            offsets[channel].extend(channel_offsets)
-            counts[channel] += len(log_times)
-        self._close_message_run(min(log_times), max(log_times), len(log_times) * len(channels))
+        self._batches.append((channels, log_times, encoded.offsets, len(self._chunk)))
+        self._chunk += encoded.data
+        self._close_message_run(encoded.start_time, encoded.end_time, rows * len(channels))
+
+    def _chunk_index(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """The chunk in progress's message indexes, channel: (log times, offsets), each in
+        the messages' order and the channels in the order of their first messages (as the
+        messages came); counts them in the summary's statistics."""
+        parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
+        by_channels = defaultdict(list)
+        for batch in self._batches:
+            by_channels[batch[0]].append(batch)
+        for channels, batches in by_channels.items():
+            times = np.concatenate([b[1] for b in batches])
+            offsets = np.concatenate([b[2] for b in batches])
+            offsets += np.repeat([b[3] for b in batches], [len(b[1]) for b in batches])[:, None]
+            for m, channel in enumerate(channels):
+                parts[channel].append((times, offsets[:, m]))
+        for channel, times in self._index_times.items():
+            offsets = self._index_offsets[channel]
+            parts[channel].append((np.array(times, np.int64), np.array(offsets, np.int64)))
+        index = {}
+        for channel, pieces in parts.items():
+            times = np.concatenate([times for times, _ in pieces])
+            offsets = np.concatenate([offsets for _, offsets in pieces])
+            if len(pieces) > 1:  # one channel written both ways: back in the messages' order
+                order = np.argsort(offsets, kind="stable")
+                times, offsets = times[order], offsets[order]
+            index[channel] = (times, offsets)
+        index = dict(sorted(index.items(), key=lambda item: item[1][1][0]))
+        for channel, (times, _) in index.items():
+            self._message_counts[channel] += len(times)
+        return index
 
     def flush(self) -> None:
         """Close the chunk in progress (if it holds messages) and write it, with its indexes
@@ -268,11 +295,7 @@ class ChunkedWriter:
         if not self._chunk_messages:
             return
         closed = _ClosedChunk(
-            bytes(self._chunk),
-            self._chunk_start,
-            self._chunk_end,
-            self._index_times,
-            self._index_offsets,
+            bytes(self._chunk), self._chunk_start, self._chunk_end, self._chunk_index()
         )
         if self._message_count:
             self._message_start = min(self._message_start, self._chunk_start)
@@ -284,6 +307,7 @@ class ChunkedWriter:
         self._chunk_messages = 0
         self._index_times = defaultdict(list)
         self._index_offsets = defaultdict(list)
+        self._batches = []
         if self._packer is None:
             self._write_chunk(closed, *_pack_chunk(self._compress, closed.records))
             return
@@ -320,10 +344,10 @@ class ChunkedWriter:
         parts = [chunk_bytes]
         index_offsets = {}
         length = 0
-        for channel_id, times in closed.index_times.items():
+        for channel_id, (times, offsets) in closed.index.items():
             entries = np.empty((len(times), 2), dtype="<u8")
             entries[:, 0] = times
-            entries[:, 1] = closed.index_offsets[channel_id]
+            entries[:, 1] = offsets
             body = entries.tobytes()
             head = _INDEX_HEADER.pack(
                 Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)

@@ -172,17 +172,14 @@ def queued_step(record, bank_command, bank_limit, fix: tuple, max_bank: float) -
     """The queue entry (:data:`STEP`) of ``record_step``'s arguments: its values of the
     record, its bank command (default: the bank flown), its bank limit (default:
     ``max_bank``) and its fix (latitude, longitude, altitude), NaN where not given."""
-    lacking = None in fix  # filled in with the batch (see StepEncoder.encode_steps)
-    return (
-        STEP,
-        (
-            *step_record_values(record),
-            record["bank"] if bank_command is None else bank_command,
-            max_bank if bank_limit is None else bank_limit,
-            *((math.nan if v is None else v for v in fix) if lacking else fix),
-        ),
-        fix if lacking else None,
+    options = (
+        record["bank"] if bank_command is None else bank_command,
+        max_bank if bank_limit is None else bank_limit,
     )
+    if fix[0] is None or fix[1] is None or fix[2] is None:  # filled in with the batch
+        filled = tuple(math.nan if v is None else v for v in fix)
+        return STEP, step_record_values(record) + options + filled, fix
+    return STEP, step_record_values(record) + options + fix, None
 
 
 # Where each number is: in a queued step's numbers (record values, then options), and in
@@ -322,10 +319,10 @@ class StepEncoder:
 
     def encode_steps(
         self, steps: list[tuple], channels: tuple[int, ...], sequences: list[int]
-    ) -> tuple[Encoded, list[int], list[tuple[int, SunPosition]]]:
+    ) -> tuple[Encoded, np.ndarray, list[tuple[int, SunPosition]]]:
         """The records of queued ``steps`` (see :data:`STEP`) on ``channels`` (one per
-        message of :func:`step_layout`), numbered from ``sequences``; their log times [ns];
-        and (log time, sun) where the shadow scene is to be redrawn."""
+        message of :func:`step_layout`), numbered from ``sequences``; their log times [ns],
+        int64; and (log time, sun) where the shadow scene is to be redrawn."""
         numbers = _numbers([step[1] for step in steps])
         lacking = [k for k, step in enumerate(steps) if step[2] is not None]
         if lacking:
@@ -356,7 +353,7 @@ class StepEncoder:
             (int(log_times[k]), SunPosition(numbers[k, _ELEVATION], numbers[k, _AZIMUTH]))
             for k in redraws.tolist()
         ]
-        return encoded, log_times.tolist(), shadows
+        return encoded, log_times, shadows
 
     def _fill_fixes(self, numbers: np.ndarray, fixes: list[tuple], rows: list[int]) -> None:
         """The fixes of ``rows`` of ``numbers`` that lack a part (``fixes``: as given, None
@@ -381,9 +378,9 @@ class StepEncoder:
 
     def encode_frames(
         self, frames: list[tuple], channel: int, sequence: int
-    ) -> tuple[Encoded, list[int]]:
+    ) -> tuple[Encoded, np.ndarray]:
         """The ``suav_sitl.MavlinkFrame`` records of queued ``frames`` (see :data:`FRAMES`)
-        on ``channel``, numbered from ``sequence``; and their log times [ns]."""
+        on ``channel``, numbered from ``sequence``; and their log times [ns], int64."""
         heads = self._mavlink_heads
         strings = []  # each frame's head, then its data
         for _, data, direction, name, msg_id, system_id, component_id in frames:
@@ -414,7 +411,7 @@ class StepEncoder:
             np.array([sequence], dtype=np.int64),
             strings=string_table(strings),
         )
-        return encoded, log_times.tolist()
+        return encoded, log_times
 
     def _mavlink_head(self, data, direction, name, msg_id, system_id, component_id) -> bytes:
         """The direction, name and id fields of a frame, cached; ids not given are read
