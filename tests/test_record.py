@@ -107,8 +107,12 @@ def flight(tmp_path_factory, request):
         assert isinstance(recorder, Recorder)
         assert type(recorder) is (BackgroundRecorder if background else FlightRecorder)
         recorder.record_samples(samples, commands)
-        for t, data, direction, *_ in frames:
+        half = len(frames) // 2  # one at a time, and the rest in one call
+        for t, data, direction, *_ in frames[:half]:
             recorder.record_mavlink(t, data, direction)
+        recorder.record_frames(
+            [(t, d, side, None, None, None, None) for t, d, side, *_ in frames[half:]]
+        )
         recorder.record_mavlink_message(0.1, attitude, UPLINK)
         recorder.event(1.5, "mission uploaded", level="warning")
         recorder.write_message("/custom/sun", custom, 2.0)
@@ -313,6 +317,23 @@ def test_rerun_imports_the_mcap_natively(flight, tmp_path):
     assert "/vehicle/pose:InstancePoses3D:translations" in columns
     assert any(c.startswith("/vehicle/fix:GeoPoints:") for c in columns)
     assert "/energy:suav_sitl.Energy:message" in columns
+
+
+def test_record_frames_refuses_what_record_mavlink_refuses_and_copies_what_may_change(tmp_path):
+    frame = bytearray(_mavlink_frames()[0][0][1])
+    with FlightRecorder(tmp_path / "frames.mcap", SCENARIO) as recorder:
+        with pytest.raises(ValueError, match="direction"):
+            recorder.record_frames([(0.0, bytes(frame), "sideways", None, None, None, None)])
+        with pytest.raises(ValueError, match="7 values"):
+            recorder.record_frames([(0.0, bytes(frame), UPLINK)])
+        recorder.record_frames([(0.0, frame, UPLINK, None, None, None, None)])
+        frame[:] = bytes(len(frame))  # changed after the call: the log keeps what was given
+        recorder.record_frames([])
+        assert recorder.mavlink_count == 1
+    with pytest.raises(ValueError, match="closed"):
+        recorder.record_frames([(0.0, bytes(frame), UPLINK, None, None, None, None)])
+    (data,) = read_log(tmp_path / "frames.mcap").mavlink["data"]
+    assert data == bytes(_mavlink_frames()[0][0][1])
 
 
 def test_the_background_recorder_forwards_the_recorder_s_api():

@@ -160,7 +160,7 @@ def tree_rows(trees: dict[str, Path], rounds: int, steps: int) -> list[str]:
             for variant, flight in tree_round(tree).items():
                 flights[label][variant].append(flight)
     rows = [
-        "| tree | ground link with | wall best [s] | vs none | wall median [s] | vs none "
+        "| tree | ground link with | wall best [s] | vs plain | wall median [s] | vs plain "
         "| ground link CPU per step [ms] | adds to the flight's CPU |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
