@@ -1,12 +1,15 @@
 """The recorder's hot path: a batch of queued steps and MAVLink frames to MCAP records.
 
-``FlightRecorder.record_step`` and ``record_mavlink`` queue their arguments (see
-:data:`STEP`); at each drain the recorder hands the queued steps to
-:meth:`StepEncoder.encode_steps` and the frames to :meth:`StepEncoder.encode_frames`, which
-lay each out as a row of :mod:`suav_sitl.record.layout` (eight messages per step, one per
-frame) and return the batch's MCAP message records, written in one compiled pass, with the
-times at which the shadow scene is to be redrawn. The geodetic fixes of all the batch's
-steps come from one vectorised :meth:`~suav_sitl.geodesy.LocalFrame.to_geodetic` call."""
+``FlightRecorder.record_step`` queues the record's values that the step's messages carry,
+with its command, limit and fix, as one tuple (:func:`queued_step`); ``record_mavlink`` and
+``record_frames`` queue their frames (see :data:`STEP`). At each drain the recorder hands
+the queued steps to :meth:`StepEncoder.encode_steps`, which turns them into rows, log
+times and shadow flags in one compiled loop, and the frames to
+:meth:`StepEncoder.encode_frames`. Each is laid out as a row of
+:mod:`suav_sitl.record.layout` (eight messages per step, one per frame), whose MCAP
+message records are written in one compiled pass, with the times at which the shadow
+scene is to be redrawn. The geodetic fixes that the batch's steps lack come from one
+vectorised :meth:`~suav_sitl.geodesy.LocalFrame.to_geodetic` call."""
 
 from __future__ import annotations
 
@@ -210,9 +213,9 @@ def _prepare_steps(numbers, origin, sun, update):
     options; see :data:`STEP_OPTIONS`), as the per-message encoders compute them.
 
     Returns their rows (:data:`STEP_COLUMNS`), log times [ns] (``origin + ns(t)``), shadow
-    flags, casting buildings, whether each has a wind (its speed and direction, 0 here,
-    are for Python's ``math.hypot``, which is not libm's), and the steps where the shadow
-    scene is to be redrawn: where the sun has moved ``update`` [rad] since the last scene,
+    flags, casting buildings, the steps in a wind (its speed and direction, 0 here, are for
+    Python's ``math.hypot``, which is not libm's), and the steps where the shadow scene is
+    to be redrawn: where the sun has moved ``update`` [rad] since the last scene,
     ``sun`` (1 and its elevation and azimuth [rad], or 0), which is updated.
     """
     n = numbers.shape[0]
@@ -220,7 +223,8 @@ def _prepare_steps(numbers, origin, sun, update):
     log_times = np.empty(n, dtype=np.int64)
     flags = np.empty(n, dtype=np.uint8)
     casters = np.empty(n, dtype=np.int64)
-    windy = np.zeros(n, dtype=np.bool_)
+    windy = np.empty(n, dtype=np.int64)
+    windy_steps = 0
     redraws = np.empty(n, dtype=np.int64)
     redrawn = 0
     for i in range(n):
@@ -232,7 +236,9 @@ def _prepare_steps(numbers, origin, sun, update):
         cr, sr = math.cos(half_roll), math.sin(half_roll)
         rows[i, _QX], rows[i, _QY], rows[i, _QZ], rows[i, _QW] = cy * sr, sy * sr, sy * cr, cy * cr
         rows[i, _WIND_SPEED] = rows[i, _WIND_FROM] = 0.0
-        windy[i] = step[_NORTH] != 0.0 or step[_EAST] != 0.0
+        if step[_NORTH] != 0.0 or step[_EAST] != 0.0:
+            windy[windy_steps] = i
+            windy_steps += 1
         log_times[i] = origin + np.int64(np.rint(step[_T] * 1e9))
         flags[i] = 1 if step[_SHADOW] != 0.0 else 0
         if not np.isfinite(step[_CASTER]):
@@ -247,7 +253,7 @@ def _prepare_steps(numbers, origin, sun, update):
             sun[0], sun[1], sun[2] = 1.0, elevation, azimuth
             redraws[redrawn] = i
             redrawn += 1
-    return rows, log_times, flags, casters, windy, redraws[:redrawn]
+    return rows, log_times, flags, casters, windy[:windy_steps], redraws[:redrawn]
 
 
 def step_layout(pose_frame: bytes, fix_frame: bytes, fix_color: bytes) -> Layout:
@@ -314,6 +320,7 @@ class StepEncoder:
         }
         self._shadow_tails[-1] = wire.shadow_tail(-1, "")
         self._mavlink_heads: dict[tuple, bytes] = {}
+        self._channel_arrays: dict[tuple[int, ...], np.ndarray] = {}
         #: The sun of the last shadow scene: 1, elevation, azimuth [rad]; 0 before the first.
         self._shadow_sun = np.zeros(3)
 
@@ -330,7 +337,7 @@ class StepEncoder:
         rows, log_times, flags, casters, windy, redraws = _prepare_steps(
             numbers, self.origin, self._shadow_sun, self.shadow_update
         )
-        for k in np.flatnonzero(windy).tolist():
+        for k in windy.tolist():
             north, east = float(numbers[k, _NORTH]), float(numbers[k, _EAST])
             rows[k, _WIND_SPEED] = math.hypot(north, east)
             rows[k, _WIND_FROM] = from_direction(north, east)
@@ -344,7 +351,7 @@ class StepEncoder:
             self._layout,
             rows,
             log_times,
-            np.array(channels, dtype=np.int64),
+            self._channel_array(channels),
             np.array(sequences, dtype=np.int64),
             flags=flags,
             strings=string_table(strings),
@@ -407,11 +414,18 @@ class StepEncoder:
             FRAME_LAYOUT,
             times.reshape(-1, 1),
             log_times,
-            np.array([channel], dtype=np.int64),
+            self._channel_array((channel,)),
             np.array([sequence], dtype=np.int64),
             strings=string_table(strings),
         )
         return encoded, log_times
+
+    def _channel_array(self, channels: tuple[int, ...]) -> np.ndarray:
+        """``channels`` as int64, made once."""
+        array = self._channel_arrays.get(channels)
+        if array is None:
+            array = self._channel_arrays[channels] = np.array(channels, dtype=np.int64)
+        return array
 
     def _mavlink_head(self, data, direction, name, msg_id, system_id, component_id) -> bytes:
         """The direction, name and id fields of a frame, cached; ids not given are read

@@ -37,15 +37,17 @@ in seconds, as its field ``t``; the reader takes ``t`` from there, and from the 
 the origin on the Foxglove channels. Logs written before this were stamped at t alone (from
 1970) and read the same.
 
-Speed: ``record_step`` and ``record_mavlink`` only queue their arguments; every 32 steps
-(and at every flush) the queue is encoded in one batch: the geodetic fixes of its steps in
-one vectorised call, and the MCAP message records of its steps and frames written in one
-compiled pass (:mod:`suav_sitl.record.layout`, laid out as the protobuf encoders of
+Speed: ``record_step``, ``record_mavlink`` and ``record_frames`` (many frames in one call)
+only queue their arguments; every 32 steps (and at every flush) the queue is encoded in one
+batch (:mod:`suav_sitl.record.steps`): the rows of its steps in one compiled loop, and the
+MCAP message records of its steps and frames written in one compiled pass
+(:mod:`suav_sitl.record.layout`, laid out as the protobuf encoders of
 :mod:`suav_sitl.record.wire` write them), into chunks that :mod:`suav_sitl.record.mcapio`
-compresses in a thread (zstd runs without the GIL, beside the flight loop).
-:meth:`FlightRecorder.drain` encodes the queue at a moment of the caller's choosing:
-``plan-and-fly --log`` drains every few steps (or a tenth of a second) once the vehicle is
-working on the step just commanded, so the encoding runs while the ground link would wait.
+compresses in a thread (zstd runs without the GIL, beside the flight loop) and indexes
+when they close. :meth:`FlightRecorder.drain` encodes the queue at a moment of the
+caller's choosing: ``plan-and-fly --log`` drains every few steps (or a tenth of a second)
+once the vehicle is working on the step just commanded, so the encoding runs while the
+ground link would wait.
 ``open_recorder(..., background=True)`` (:mod:`suav_sitl.record.recorder`) moves that work
 into a child process (:mod:`suav_sitl.record.spool`), which pays off where a core is free.
 
