@@ -19,12 +19,15 @@ from __future__ import annotations
 import argparse
 import os
 import pickle
+import platform
 import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
+import numpy as np
 from results_page import commit_of, write_page
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -165,6 +168,9 @@ def main(argv: list[str] | None = None) -> int:
         }
     lines = [
         "# Instructions of the flight recorder",
+        "",
+        f"On {platform.machine()}, Python {platform.python_version()}, numpy "
+        f"{np.__version__}, {platform.system()}; {time.strftime('%Y-%m-%d')}.",
         "",
         f"`python tools/callgrind_record.py{' --before TREE' if args.before else ''}`: the hook "
         f"calls of a lockstep flight of the example plan ({steps} steps) replayed into "
