@@ -1,6 +1,7 @@
 """``plan-and-fly --log``'s ground-link observer: what the vehicle sends is recorded once the
-link next sends (while the vehicle works), with the calls, arguments and order of recording
-at once; nothing is lost at the end."""
+link next sends (while the vehicle works), in batches: the steps, then the frames in one
+call, then the vehicle's status texts, with the values recording at once would give;
+nothing is lost at the end."""
 
 from __future__ import annotations
 
@@ -209,7 +210,7 @@ def test_a_failing_call_loses_what_it_was_given_and_close_warns_instead_of_raisi
     observer._delivered -= DELIVER_INTERVAL  # as if that much time had passed
     with pytest.raises(OSError, match=f"t = {DT}"):  # the link warns and drops the observer
         observer.on_mavlink(_event("tx", "SET_ATTITUDE_TARGET", 5.0))
-    assert recorder.calls == [("step", 0.0, *recorder.calls[0][2:])]  # the rest still held
+    assert [c[:2] for c in recorder.calls] == [("step", 0.0)]  # the rest still held
     with pytest.warns(UserWarning, match="t = 5.0"):  # the frames fail while closing
         observer.close()
     assert [c[0:2] for c in recorder.calls] == [("step", 0.0), ("step", 2 * DT), ("close",)]

@@ -254,7 +254,7 @@ def test_the_shadow_scene_is_redrawn_where_the_sun_has_moved_as_the_steps_come()
     assert got == expected
 
 
-@pytest.mark.parametrize("caster", [math.nan, math.inf])
+@pytest.mark.parametrize("caster", [math.nan, math.inf, 1e300])
 def test_a_shadow_caster_that_is_not_an_index_is_refused(caster):
     encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
     record = random_record(np.random.default_rng(1), 1) | {"shadow_caster": caster}
@@ -262,3 +262,17 @@ def test_a_shadow_caster_that_is_not_an_index_is_refused(caster):
         encoder.encode_steps(
             [queued_step(record, None, None, (60.0, 24.0, 1.0), 0.5)], tuple(range(8)), [0] * 8
         )
+
+
+@pytest.mark.parametrize(
+    ("t", "message"), [(math.nan, "finite"), (-math.inf, "finite"), (1e10, "2262"), (-2e9, "1970")]
+)
+def test_a_time_without_a_log_time_is_refused(t, message):
+    encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
+    record = random_record(np.random.default_rng(1), 1) | {"t": t}
+    with pytest.raises(ValueError, match=message):
+        encoder.encode_steps(
+            [queued_step(record, None, None, (60.0, 24.0, 1.0), 0.5)], tuple(range(8)), [0] * 8
+        )
+    with pytest.raises(ValueError, match=message):
+        encoder.encode_frames([(t, b"junk", "uplink", None, None, None, None)], 4, 0)

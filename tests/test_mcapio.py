@@ -143,3 +143,19 @@ def test_message_indexes_follow_the_messages_however_they_were_added():
     summary = make_reader(io.BytesIO(stream.getvalue())).get_summary()
     assert summary.statistics.channel_message_counts == {c: 2, b: 5, a: 2}
     assert (summary.statistics.message_start_time, summary.statistics.message_end_time) == (2, 11)
+
+
+def test_records_whose_offsets_do_not_fit_their_channels_are_refused():
+    writer = ChunkedWriter(io.BytesIO(), compression="")
+    writer.start()
+    schema = writer.register_schema("s", "jsonschema", b"{}")
+    channels = tuple(writer.register_channel(f"/{n}", "json", schema) for n in "abc")
+    values = np.zeros((1, 1))
+    encoded = encode_rows(
+        _ROW, values, np.ones(1, np.int64), np.array(channels), np.zeros(3, np.int64),
+        strings=string_table([b"x", b"y"]),
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="offsets of shape"):
+        writer.add_records(encoded, channels[:2], np.ones(1, np.int64))
+    writer.add_records(encoded, channels, np.ones(1, np.int64))
+    writer.finish()

@@ -330,10 +330,23 @@ def test_record_frames_refuses_what_record_mavlink_refuses_and_copies_what_may_c
         frame[:] = bytes(len(frame))  # changed after the call: the log keeps what was given
         recorder.record_frames([])
         assert recorder.mavlink_count == 1
+        recorder.drain()  # a batch that fails to encode is lost whole: this one on its own
+        with pytest.raises(ValueError, match="finite"):
+            recorder.record_frames([(math.nan, bytes(frame), UPLINK, None, None, None, None)])
+            recorder.drain()
     with pytest.raises(ValueError, match="closed"):
         recorder.record_frames([(0.0, bytes(frame), UPLINK, None, None, None, None)])
     (data,) = read_log(tmp_path / "frames.mcap").mavlink["data"]
     assert data == bytes(_mavlink_frames()[0][0][1])
+
+
+def test_no_frames_leave_the_log_as_it_was(tmp_path):
+    """An empty record_frames queues nothing: the step channels are not registered."""
+    with FlightRecorder(tmp_path / "empty.mcap", SCENARIO) as recorder:
+        recorder.record_frames([])
+    with open(tmp_path / "empty.mcap", "rb") as stream:
+        topics = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert "/vehicle/pose" not in topics and "/mavlink" not in topics
 
 
 def test_the_background_recorder_forwards_the_recorder_s_api():

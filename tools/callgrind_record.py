@@ -105,7 +105,7 @@ def _replay_here(calls_path: Path, handshake: bool) -> int:
             for hook, args in hooks:
                 hook(*args)
             observer.on_flight_end(None)
-            recorder._writer.wait()  # zstd and the CRC, in their thread, are counted too
+            recorder.flush()  # the last chunk too: its zstd, CRC and indexes are counted
             if measured:
                 print("DONE", flush=True)
                 sys.stdin.readline()

@@ -198,8 +198,8 @@ class _RecorderObserver:
     recording is done while the link would wait, not between a step's telemetry and the
     next command, and in batches, which the recorder encodes at a fraction of the cost per
     step (see ``tools/results/bench_record.md``). A recorder call that fails loses what it
-    was given (one step, or the frames of one delivery); what comes after it stays held,
-    and :meth:`close` delivers it, then closes the log.
+    was given (one step, one status text, or the frames of one delivery); what comes after
+    it stays held, and :meth:`close` delivers it, then closes the log.
     """
 
     def __init__(self, recorder, plan: Plan, uplink: str, downlink: str):
@@ -216,6 +216,9 @@ class _RecorderObserver:
         self._delivered = time.monotonic()  # when the held messages last went
 
     def on_flight_start(self, plan, info: dict) -> None:
+        steps = self._steps
+        while steps:  # a flight before this one that did not end: timed from its t0
+            self._record_step(steps.popleft())
         self._time_frames()  # those that came before, from the t0 they came with
         self.t0 = info["first_step"] * self.dt
         self.flying = True
@@ -247,11 +250,13 @@ class _RecorderObserver:
             self._record_step(steps.popleft())
         self._time_frames()
         if self._rows:
-            rows, texts = self._rows, self._texts
-            self._rows, self._texts = [], []
-            self.recorder.record_frames(rows)
-            for t, text in texts:
-                self.recorder.event(t, text)
+            rows, self._rows = self._rows, []
+            self.recorder.record_frames(rows)  # if this raises, the frames are lost
+        texts = self._texts
+        while texts:  # each taken off as it is recorded, as the steps
+            t, text = texts[0]
+            self.recorder.event(t, text)
+            del texts[0]
         self.recorder.drain()
 
     def _time_frames(self) -> None:
@@ -299,7 +304,7 @@ class _RecorderObserver:
                     break
                 except Exception as error:  # noqa: BLE001 - reported; the rest still delivered
                     warnings.warn(f"the flight recorder failed: {error!r}", stacklevel=2)
-                    if not (self._steps or self._frames or self._rows):
+                    if not (self._steps or self._frames or self._rows or self._texts):
                         break
         finally:
             self.recorder.close()

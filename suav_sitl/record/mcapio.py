@@ -249,8 +249,14 @@ class ChunkedWriter:
     ) -> None:
         """Add message records already encoded (a ``layout.Encoded``): row i's message m is
         on ``channels[m]`` at ``log_times[i]`` (int64). Their message indexes are made when
-        the chunk closes, for all its batches at once."""
+        the chunk closes, for all its batches at once, from ``log_times`` and
+        ``encoded.offsets``, which are kept until then (not copied)."""
         rows = len(log_times)
+        if encoded.offsets.shape != (rows, len(channels)):
+            raise ValueError(
+                f"add_records: offsets of shape {encoded.offsets.shape} for {rows} log times "
+                f"and {len(channels)} channels"
+            )
         if not rows:
             return
         if self._pending:

@@ -2,9 +2,9 @@
 
 ``FlightRecorder.record_step`` queues the record's values that the step's messages carry,
 with its command, limit and fix, as one tuple (:func:`queued_step`); ``record_mavlink`` and
-``record_frames`` queue their frames (see :data:`STEP`). At each drain the recorder hands
-the queued steps to :meth:`StepEncoder.encode_steps`, which turns them into rows, log
-times and shadow flags in one compiled loop, and the frames to
+``record_frames`` queue their frames (see :data:`STEP` and :data:`FRAMES`). At each drain
+the recorder hands the queued steps to :meth:`StepEncoder.encode_steps`, which turns them
+into rows, log times and shadow flags in one compiled loop, and the frames to
 :meth:`StepEncoder.encode_frames`. Each is laid out as a row of
 :mod:`suav_sitl.record.layout` (eight messages per step, one per frame), whose MCAP
 message records are written in one compiled pass, with the times at which the shadow
@@ -128,9 +128,15 @@ def ns(t: float) -> int:
     return int(round(float(t) * 1e9))
 
 
-def _nanoseconds(times: np.ndarray) -> np.ndarray:
-    """:func:`ns` of each of ``times`` [s], as int64 (rounded half to even, as ``round``)."""
-    return np.rint(times * 1e9).astype(np.int64)
+def _log_times(origin: int, times: np.ndarray) -> np.ndarray:
+    """``origin + ns(t)`` of each of ``times`` [s], int64 [ns] (rounded half to even, as
+    ``round``); a time that is not finite, or out of the int64 range, is refused."""
+    nanoseconds = np.rint(times * 1e9)
+    if not np.isfinite(nanoseconds).all():
+        raise ValueError("a frame's t must be finite")
+    if not ((nanoseconds >= -origin) & (nanoseconds <= _LAST_LOG_TIME - origin)).all():
+        raise ValueError("a frame's log time must be from 1970 to 2262")
+    return origin + nanoseconds.astype(np.int64)
 
 
 #: The columns of a step's row for :func:`step_layout`: position east, north, up [m]
@@ -198,19 +204,29 @@ _COPIED = (
 )
 _COPY_TO = np.array([_COLUMN[column] for column, _ in _COPIED], dtype=np.int64)
 _COPY_FROM = np.array([_AT[name] for _, name in _COPIED], dtype=np.int64)
-_QX, _QY, _QZ, _QW = (_COLUMN[c] for c in ("qx", "qy", "qz", "qw"))
 _WIND_SPEED, _WIND_FROM = _COLUMN["wind_speed"], _COLUMN["wind_from"]
-_T, _HEADING, _BANK = _AT["t"], _AT["heading"], _AT["bank"]
 _NORTH, _EAST = _AT[WIND_NAMES[0]], _AT[WIND_NAMES[1]]
-_SHADOW, _CASTER = _AT["shadow"], _AT["shadow_caster"]
 _ELEVATION, _AZIMUTH = _AT["sun_elevation"], _AT["sun_azimuth"]
-_ROW_WIDTH = len(STEP_COLUMNS)
+#: Where the compiled loop finds what it computes with, passed to it (numba's cache would
+#: not see a change to the modules these positions come from, if it took them as globals).
+_POSITIONS = np.array(
+    [
+        *(_AT[name] for name in ("t", "heading", "bank", "shadow", "shadow_caster")),
+        *(_NORTH, _EAST, _ELEVATION, _AZIMUTH),
+        *(_COLUMN[c] for c in ("qx", "qy", "qz", "qw")),
+        *(_WIND_SPEED, _WIND_FROM, len(STEP_COLUMNS)),
+    ],
+    dtype=np.int64,
+)
+#: The latest log time [ns] an int64 holds, as a float that the compiled loop can compare.
+_LAST_LOG_TIME = float(2**63 - 1024)
 
 
 @numba.njit(cache=True)
-def _prepare_steps(numbers, origin, sun, update):
+def _prepare_steps(numbers, origin, sun, update, copy_to, copy_from, at):
     """The batch encoder's inputs for queued steps' ``numbers`` (steps, record values and
-    options; see :data:`STEP_OPTIONS`), as the per-message encoders compute them.
+    options; see :data:`STEP_OPTIONS`), as the per-message encoders compute them; ``at``:
+    :data:`_POSITIONS`, ``copy_to`` and ``copy_from``: the columns copied from ``numbers``.
 
     Returns their rows (:data:`STEP_COLUMNS`), log times [ns] (``origin + ns(t)``), shadow
     flags, casting buildings, the steps in a wind (its speed and direction, 0 here, are for
@@ -218,8 +234,11 @@ def _prepare_steps(numbers, origin, sun, update):
     to be redrawn: where the sun has moved ``update`` [rad] since the last scene,
     ``sun`` (1 and its elevation and azimuth [rad], or 0), which is updated.
     """
+    t_at, heading_at, bank_at, shadow_at, caster_at = at[0], at[1], at[2], at[3], at[4]
+    north_at, east_at, elevation_at, azimuth_at = at[5], at[6], at[7], at[8]
+    qx, qy, qz, qw, speed_at, from_at, width = at[9], at[10], at[11], at[12], at[13], at[14], at[15]
     n = numbers.shape[0]
-    rows = np.empty((n, _ROW_WIDTH))
+    rows = np.empty((n, width))
     log_times = np.empty(n, dtype=np.int64)
     flags = np.empty(n, dtype=np.uint8)
     casters = np.empty(n, dtype=np.int64)
@@ -229,22 +248,27 @@ def _prepare_steps(numbers, origin, sun, update):
     redrawn = 0
     for i in range(n):
         step = numbers[i]
-        for k in range(_COPY_TO.size):
-            rows[i, _COPY_TO[k]] = step[_COPY_FROM[k]]
-        half_yaw, half_roll = 0.5 * (math.pi / 2 - step[_HEADING]), 0.5 * step[_BANK]
+        for k in range(copy_to.size):
+            rows[i, copy_to[k]] = step[copy_from[k]]
+        half_yaw, half_roll = 0.5 * (math.pi / 2 - step[heading_at]), 0.5 * step[bank_at]
         cy, sy = math.cos(half_yaw), math.sin(half_yaw)
         cr, sr = math.cos(half_roll), math.sin(half_roll)
-        rows[i, _QX], rows[i, _QY], rows[i, _QZ], rows[i, _QW] = cy * sr, sy * sr, sy * cr, cy * cr
-        rows[i, _WIND_SPEED] = rows[i, _WIND_FROM] = 0.0
-        if step[_NORTH] != 0.0 or step[_EAST] != 0.0:
+        rows[i, qx], rows[i, qy], rows[i, qz], rows[i, qw] = cy * sr, sy * sr, sy * cr, cy * cr
+        rows[i, speed_at] = rows[i, from_at] = 0.0
+        if step[north_at] != 0.0 or step[east_at] != 0.0:
             windy[windy_steps] = i
             windy_steps += 1
-        log_times[i] = origin + np.int64(np.rint(step[_T] * 1e9))
-        flags[i] = 1 if step[_SHADOW] != 0.0 else 0
-        if not np.isfinite(step[_CASTER]):
+        t_ns = np.rint(step[t_at] * 1e9)
+        if not np.isfinite(t_ns):
+            raise ValueError("a step's t must be finite")
+        if not -origin <= t_ns <= _LAST_LOG_TIME - origin:
+            raise ValueError("a step's log time must be from 1970 to 2262")
+        log_times[i] = origin + np.int64(t_ns)
+        flags[i] = 1 if step[shadow_at] != 0.0 else 0
+        if not abs(step[caster_at]) < 2.0**31:
             raise ValueError("a step's shadow_caster must be a building's index, or -1")
-        casters[i] = np.int64(step[_CASTER])
-        elevation, azimuth = step[_ELEVATION], step[_AZIMUTH]
+        casters[i] = np.int64(step[caster_at])
+        elevation, azimuth = step[elevation_at], step[azimuth_at]
         if (
             sun[0] == 0.0
             or abs(elevation - sun[1]) >= update
@@ -334,8 +358,16 @@ class StepEncoder:
         lacking = [k for k, step in enumerate(steps) if step[2] is not None]
         if lacking:
             self._fill_fixes(numbers, [steps[k][2] for k in lacking], lacking)
+        if numbers.shape[1] != len(_AT):
+            raise ValueError(f"a queued step has {len(_AT)} numbers, not {numbers.shape[1]}")
         rows, log_times, flags, casters, windy, redraws = _prepare_steps(
-            numbers, self.origin, self._shadow_sun, self.shadow_update
+            numbers,
+            self.origin,
+            self._shadow_sun,
+            self.shadow_update,
+            _COPY_TO,
+            _COPY_FROM,
+            _POSITIONS,
         )
         for k in windy.tolist():
             north, east = float(numbers[k, _NORTH]), float(numbers[k, _EAST])
@@ -409,7 +441,7 @@ class StepEncoder:
                 head = heads.get(key) or self._mavlink_head(data, *key)
             strings += (head, data)
         times = np.array([frame[0] for frame in frames], dtype=np.float64)
-        log_times = self.origin + _nanoseconds(times)
+        log_times = _log_times(self.origin, times)
         encoded = encode_rows(
             FRAME_LAYOUT,
             times.reshape(-1, 1),

@@ -236,7 +236,7 @@ class FlightRecorder(RecorderBase):
         self.log_time_origin = log_time_origin(scenario)
         self._encoder = StepEncoder(scenario, shadow_update, self.log_time_origin)
         self._queue: deque = deque()  # steps and frames not yet encoded (see record_step)
-        self._queued_steps = self._queued_frames = 0
+        self._queued_steps = 0
         self._step_channels: tuple[int, ...] | None = None
         #: Shadow scenes drawn ahead of the flight, by sun (elevation, azimuth) [rad].
         self._shadow_scenes: dict[tuple[float, float], SceneUpdate] = {}
@@ -547,9 +547,14 @@ class FlightRecorder(RecorderBase):
     def record_frames(self, frames: Iterable[tuple]) -> None:
         """Many MAVLink frames, in order; each a tuple of :meth:`record_mavlink`'s
         arguments, ``(t, data, direction, name, msg_id, system_id, component_id)``, with
-        None for a name or id to be read from the frame. One call instead of one per frame:
-        ``plan-and-fly --log`` hands the recorder its frames so, a batch at a time."""
+        None for an id to be read from the frame, or a name to be looked up in the dialect.
+        One call instead of one per frame: ``plan-and-fly --log`` hands the recorder its
+        frames so, a batch at a time."""
         frames = list(frames)
+        if not frames:
+            if self._closed:
+                raise ValueError(f"{self.path}: the flight recorder is closed")
+            return
         odd = [f for f in frames if len(f) != 7 or type(f[1]) is not bytes or f[2] not in _SIDES]
         if odd:  # rare: a copy of each data that is not bytes, or the error
             for frame in odd:
@@ -564,16 +569,16 @@ class FlightRecorder(RecorderBase):
             raise ValueError(f"{self.path}: the flight recorder is closed")
         # Queued as they are and encoded in bulk with the steps: a frame costs the link loop
         # one append. deque.append is atomic, so any thread may call this.
-        self._queue.append((FRAMES, frames))
+        queue = self._queue
+        queue.append((FRAMES, frames))
         self.mavlink_count += len(frames)
-        self._queued_frames += len(frames)
-        if self._queued_frames >= _QUEUE_LIMIT:
+        if len(queue) >= _QUEUE_LIMIT:
             self._drain_now()
 
     def _drain(self) -> None:
         """Encode and write the queued steps and MAVLink frames (lock held)."""
         queue = self._queue
-        self._queued_steps = self._queued_frames = 0
+        self._queued_steps = 0
         if not queue:
             return
         entries = [queue.popleft() for _ in range(len(queue))]
