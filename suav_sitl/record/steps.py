@@ -192,7 +192,7 @@ def queued_step(record, bank_command, bank_limit, fix: tuple, max_bank: float) -
 
 
 # Where each number is: in a queued step's numbers (record values, then options), and in
-# its row (STEP_COLUMNS). The compiled loop below takes these as constants.
+# its row (STEP_COLUMNS). The compiled loop below is given these positions.
 _AT = {name: k for k, name in enumerate((*STEP_RECORD_NAMES, *STEP_OPTIONS))}
 _COLUMN = {name: k for k, name in enumerate(STEP_COLUMNS)}
 _COPIED = (

@@ -551,10 +551,6 @@ class FlightRecorder(RecorderBase):
         One call instead of one per frame: ``plan-and-fly --log`` hands the recorder its
         frames so, a batch at a time."""
         frames = list(frames)
-        if not frames:
-            if self._closed:
-                raise ValueError(f"{self.path}: the flight recorder is closed")
-            return
         odd = [f for f in frames if len(f) != 7 or type(f[1]) is not bytes or f[2] not in _SIDES]
         if odd:  # rare: a copy of each data that is not bytes, or the error
             for frame in odd:
@@ -567,6 +563,8 @@ class FlightRecorder(RecorderBase):
     def _queue_frames(self, frames: list[tuple]) -> None:
         if self._closed:
             raise ValueError(f"{self.path}: the flight recorder is closed")
+        if not frames:  # nothing to queue (and no channels to register at the drain)
+            return
         # Queued as they are and encoded in bulk with the steps: a frame costs the link loop
         # one append. deque.append is atomic, so any thread may call this.
         queue = self._queue
