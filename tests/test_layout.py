@@ -6,27 +6,38 @@ from __future__ import annotations
 
 import math
 import struct
+from operator import itemgetter
 
 import numpy as np
 import pytest
 
-from suav_sitl.flight_record import FIELDS
+from suav_sitl.flight_record import FIELDS, TOPIC_ENERGY, TOPIC_SUN, WIND_NAMES
 from suav_sitl.record import scene, wire
 from suav_sitl.record.layout import Bytes, Double, Layout, Timestamp, encode_rows, string_table
 from suav_sitl.record.steps import (
     StepEncoder,
-    _energy_values,
-    _sun_values,
+    _record_names,
     frame_transform,
     ns,
     queued_step,
-    wind_message_values,
 )
 from suav_sitl.scenario import default_scenario
+from suav_sitl.wind import from_direction
 
 SCENARIO = default_scenario()
 ORIGIN = 1_750_000_000 * 10**9 + 123
 _HEADER = struct.Struct("<BQHIQQ")
+#: A record's values for ``wire.energy`` and ``wire.sun``, in their messages' order.
+_energy_values = itemgetter(*_record_names(TOPIC_ENERGY, "Energy"))
+_sun_values = itemgetter(*_record_names(TOPIC_SUN, "Sun"))
+
+
+def wind_message_values(record) -> tuple[float, ...]:
+    """``suav_sitl.Wind``'s values of a record: the six wind fields, then the horizontal
+    speed [m/s] and the direction the wind blows from [rad] (0 in still air)."""
+    values = tuple(float(record[name]) for name in WIND_NAMES)
+    north, east = values[0], values[1]
+    return (*values, math.hypot(north, east), from_direction(north, east))
 
 
 def records_of(data) -> list[tuple[int, int, int, int, bytes]]:

@@ -43,23 +43,6 @@ def _record_names(topic: str, message: str) -> tuple[str, ...]:
     return tuple(by_log[(topic, name)] for name, _, _ in schemas.MESSAGES[message])
 
 
-#: A record's values for ``wire.energy`` and ``wire.sun``, in their messages' order.
-_energy_values = itemgetter(*_record_names(TOPIC_ENERGY, "Energy"))
-_sun_values = itemgetter(*_record_names(TOPIC_SUN, "Sun"))
-#: A record's wind fields, in ``wire.wind``'s order.
-_wind_values = itemgetter(*WIND_NAMES)
-
-
-def wind_message_values(record) -> tuple[float, ...]:
-    """``suav_sitl.Wind``'s values of a record: the six wind fields, then the horizontal
-    speed [m/s] and the direction the wind blows from, clockwise from north [rad] (0 in
-    still air)."""
-    values = tuple(map(float, _wind_values(record)))
-    north, east = values[0], values[1]
-    speed = math.hypot(north, east)
-    return (*values, speed, from_direction(north, east))
-
-
 #: The aircraft's body frame, child of ``enu`` on ``/tf``: x forward, y out of the left
 #: wing, z up (the FLU body axes that Foxglove and ROS draw), at the aircraft's position.
 BODY_FRAME_ID = "aircraft"
