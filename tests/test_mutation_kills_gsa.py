@@ -97,6 +97,17 @@ def test_the_pull_is_eqs_9_10_for_any_g_times_mass(GM):
     np.testing.assert_allclose(_pull(X, order, GM, bits), expected, rtol=1e-12, atol=1e-15)
 
 
+def test_the_compiled_pull_sums_in_the_order_it_is_written():
+    """Bit for bit its own Python: no reassociation, whose vector sums depended on where the
+    arrays lay in memory, and no fused multiply-adds, which differ between machines."""
+    rng = np.random.default_rng(3)
+    X = rng.random((12, 9)) * 20.0
+    order = np.array([4, 0, 11, 7, 2])
+    GM = rng.random(5)
+    bits = rng.integers(0, 65536, size=(12, 5, 9)).astype(np.uint16)
+    np.testing.assert_array_equal(_pull(X, order, GM, bits), _pull.py_func(X, order, GM, bits))
+
+
 class Recorder:
     """An objective that records each population it is given (a sphere around ``centre``)."""
 

@@ -117,12 +117,16 @@ def accelerations(
     return _pull(X, order, G * M[order], bits.reshape(shape))
 
 
-@numba.njit(cache=True, fastmath={"reassoc", "contract"})
+@numba.njit(cache=True)
 def _pull(X: np.ndarray, order: np.ndarray, GM: np.ndarray, bits: np.ndarray) -> np.ndarray:
     """sum_j (bits_ij^d / 2^16) GM_j (x_j^d - x_i^d) / (R_ij + eps) over j in order.
 
     Coincident agents (R = 0: j == i, or two agents clipped into the same corner) exert no
     force, as x_j - x_i = 0 for them.
+
+    Compiled without ``fastmath``: with reassociation allowed, LLVM sums R_ij^2 in vector lanes
+    only when a run-time check finds the arrays far enough apart in memory, so the last bits
+    depended on where the heap put them, and equal seeds could give different runs.
     """
     n, dim = X.shape
     a = np.zeros((n, dim))
