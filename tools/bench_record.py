@@ -215,10 +215,16 @@ def recorder_calls(log_path: Path, folder: Path) -> dict:
             start = time.perf_counter()
             for t, data, direction, name, msg_id in frames:
                 recorder.record_mavlink(t, data, direction, name=name, msg_id=int(msg_id))
+            recorder.drain()
             middle = time.perf_counter()
-            for record in records:
+        with FlightRecorder(folder / "calls.mcap", log.scenario) as recorder:
+            start_steps = time.perf_counter()
+            for k, record in enumerate(records, start=1):
                 recorder.record_step(record, record["bank_command"])
-            end = time.perf_counter()
+                if k % DELIVER_STEPS == 0:  # as plan-and-fly --log delivers them
+                    recorder.drain()
+            recorder.drain()
+            steps_time = time.perf_counter() - start_steps
         with FlightRecorder(folder / "calls.mcap", log.scenario) as recorder:
             start_batched = time.perf_counter()
             for k in range(0, len(rows), batch):
@@ -227,12 +233,13 @@ def recorder_calls(log_path: Path, folder: Path) -> dict:
             batched = time.perf_counter() - start_batched
         frame_us = min(frame_us, (middle - start) / max(len(frames), 1) * 1e6)
         batched_us = min(batched_us, batched / max(len(frames), 1) * 1e6)
-        step_us = min(step_us, (end - middle) / len(records) * 1e6)
+        step_us = min(step_us, steps_time / len(records) * 1e6)
     return {
         "step_us": step_us,
         "frame_us": frame_us,
         "batched_us": batched_us,
         "batch": batch,
+        "deliver_steps": DELIVER_STEPS,
         "frames_per_step": len(frames) / len(records),
         "steps": len(records),
     }
@@ -355,6 +362,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"`python tools/bench_record.py --runs {args.runs}"
         + (" --no-hour" if args.no_hour else "")
+        + (f" --before <{commit_of(args.before)}>" if args.before is not None else "")
         + f"` on {platform.machine()}, Python {platform.python_version()}, "
         f"{platform.system()}, {os.cpu_count()} cores; {time.strftime('%Y-%m-%d')}.",
         "",
@@ -386,9 +394,10 @@ def main(argv: list[str] | None = None) -> int:
 
     lines += [
         "",
-        "The CPU time the ground link spent in the flight, which the machine's load does not "
-        "inflate as it does wall time (median; the background recorder's writer process is "
-        "not counted), and what it adds to the CPU time of the whole flight, whose other "
+        "The CPU time the ground link spent in the flight, which the machine's load inflates "
+        "less than wall time but still does, through the caches and memory the processes "
+        "share (median; the background recorder's writer process is not counted), and what "
+        "it adds to the CPU time of the whole flight, whose other "
         f"process, the SITL child, spends {child / steps * 1e3:.3f} ms per step (median):",
         "",
         "| ground link with | ground link CPU per step [ms] | adds to the flight's CPU |",
@@ -434,7 +443,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "| call | cost [us] | calls per step |",
         "|---|---:|---:|",
-        f"| `record_step` (8 messages) | {calls['step_us']:.1f} | 1 |",
+        f"| `record_step` (8 messages), drained every {calls['deliver_steps']} steps | "
+        f"{calls['step_us']:.1f} | 1 |",
         f"| `record_mavlink` (one frame) | {calls['frame_us']:.2f} | "
         f"{calls['frames_per_step']:.1f} |",
         f"| `record_frames` of {calls['batch']} frames and a drain, as `plan-and-fly --log` "

@@ -111,17 +111,6 @@ def ns(t: float) -> int:
     return int(round(float(t) * 1e9))
 
 
-def _log_times(origin: int, times: np.ndarray) -> np.ndarray:
-    """``origin + ns(t)`` of each of ``times`` [s], int64 [ns] (rounded half to even, as
-    ``round``); a time that is not finite, or out of the int64 range, is refused."""
-    nanoseconds = np.rint(times * 1e9)
-    if not np.isfinite(nanoseconds).all():
-        raise ValueError("a frame's t must be finite")
-    if not ((nanoseconds >= -origin) & (nanoseconds <= _LAST_LOG_TIME - origin)).all():
-        raise ValueError("a frame's log time must be from 1970 to 2262")
-    return origin + nanoseconds.astype(np.int64)
-
-
 #: The columns of a step's row for :func:`step_layout`: position east, north, up [m]
 #: (``/vehicle/pose``'s x, y, z in ``enu``), its orientation, the fix, then the flight
 #: record's values of each message, in the message's order.
@@ -205,6 +194,32 @@ _POSITIONS = np.array(
 _LAST_LOG_TIME = float(2**63 - 1024)
 
 
+@numba.njit(cache=True, inline="always")
+def _log_time(origin, t):
+    """``origin + ns(t)`` [ns] (rounded half to even, as ``round``) and 0; or 0 and 1 if
+    ``t`` [s] is not finite, 2 if the log time is out of the int64 range (1970 to 2262)."""
+    t_ns = np.rint(t * 1e9)
+    if not np.isfinite(t_ns):
+        return 0, 1
+    if not -origin <= t_ns <= _LAST_LOG_TIME - origin:
+        return 0, 2
+    return origin + np.int64(t_ns), 0
+
+
+@numba.njit(cache=True)
+def _frame_log_times(origin, times):
+    """The log times [ns], int64, of frames at ``times`` [s]; a time that is not finite,
+    or out of the int64 range, is refused."""
+    log_times = np.empty(times.size, dtype=np.int64)
+    for i in range(times.size):
+        log_times[i], refused = _log_time(origin, times[i])
+        if refused == 1:
+            raise ValueError("a frame's t must be finite")
+        if refused == 2:
+            raise ValueError("a frame's log time must be from 1970 to 2262")
+    return log_times
+
+
 @numba.njit(cache=True)
 def _prepare_steps(numbers, origin, sun, update, copy_to, copy_from, at):
     """The batch encoder's inputs for queued steps' ``numbers`` (steps, record values and
@@ -241,12 +256,11 @@ def _prepare_steps(numbers, origin, sun, update, copy_to, copy_from, at):
         if step[north_at] != 0.0 or step[east_at] != 0.0:
             windy[windy_steps] = i
             windy_steps += 1
-        t_ns = np.rint(step[t_at] * 1e9)
-        if not np.isfinite(t_ns):
+        log_times[i], refused = _log_time(origin, step[t_at])
+        if refused == 1:
             raise ValueError("a step's t must be finite")
-        if not -origin <= t_ns <= _LAST_LOG_TIME - origin:
+        if refused == 2:
             raise ValueError("a step's log time must be from 1970 to 2262")
-        log_times[i] = origin + np.int64(t_ns)
         flags[i] = 1 if step[shadow_at] != 0.0 else 0
         if not abs(step[caster_at]) < 2.0**31:
             raise ValueError("a step's shadow_caster must be a building's index, or -1")
@@ -424,7 +438,7 @@ class StepEncoder:
                 head = heads.get(key) or self._mavlink_head(data, *key)
             strings += (head, data)
         times = np.array([frame[0] for frame in frames], dtype=np.float64)
-        log_times = _log_times(self.origin, times)
+        log_times = _frame_log_times(self.origin, times)
         encoded = encode_rows(
             FRAME_LAYOUT,
             times.reshape(-1, 1),
