@@ -445,7 +445,8 @@ def main(argv: list[str] | None = None) -> int:
         "|---|---:|---:|",
         f"| `record_step` (8 messages), drained every {calls['deliver_steps']} steps | "
         f"{calls['step_us']:.1f} | 1 |",
-        f"| `record_mavlink` (one frame) | {calls['frame_us']:.2f} | "
+        f"| `record_mavlink` (one frame), and a drain after the flight's frames | "
+        f"{calls['frame_us']:.2f} | "
         f"{calls['frames_per_step']:.1f} |",
         f"| `record_frames` of {calls['batch']} frames and a drain, as `plan-and-fly --log` "
         f"records them, per frame | {calls['batched_us']:.2f} | {calls['frames_per_step']:.1f} |",

@@ -209,7 +209,8 @@ def _log_time(origin, t):
 @numba.njit(cache=True)
 def _frame_log_times(origin, times):
     """The log times [ns], int64, of frames at ``times`` [s]; a time that is not finite,
-    or out of the int64 range, is refused."""
+    or out of the int64 range, is refused (the first such time, in order, names the
+    error, as for steps)."""
     log_times = np.empty(times.size, dtype=np.int64)
     for i in range(times.size):
         log_times[i], refused = _log_time(origin, times[i])
