@@ -37,26 +37,33 @@ def test_the_hand_written_part_survives_every_run(tmp_path):
     assert text.count(MARKER) == 1
 
 
-def test_a_page_names_a_tree_by_its_commit(tmp_path, monkeypatch):
+def _git(tree: Path, *arguments: str) -> str:
     import subprocess
+
+    command = ["git", "-C", str(tree), "-c", "user.name=t", "-c", "user.email=t@t", *arguments]
+    return subprocess.run(command, capture_output=True, text=True, check=True).stdout.strip()
+
+
+def test_a_page_names_a_tree_by_its_commit_and_says_when_it_has_changes(tmp_path, monkeypatch):
+    import shutil
 
     from results_page import commit_of
 
-    root = Path(__file__).resolve().parent.parent
-    head = subprocess.run(
-        ["git", "-C", str(root), "log", "-1", "--format=%h %s"],
-        capture_output=True,
-        text=True,
-        check=False,
-    ).stdout.strip()
-    if not head:
-        assert commit_of(root) == "not a git checkout"
-        return
-    short_hash, _, subject = head.partition(" ")
-    assert commit_of(root) == short_hash
-    labelled = commit_of(root, subject=True)
-    assert labelled.startswith(f"{short_hash} ") and len(labelled) <= 70
-    assert subject.startswith(labelled[len(short_hash) + 1 :].removesuffix("..."))
     # git looks no higher than tmp_path's parent, wherever the temporary folders are
     monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path.parent))
     assert commit_of(tmp_path) == "not a git checkout"
+    if shutil.which("git") is None:
+        return
+    _git(tmp_path, "init", "-q")
+    (tmp_path / "bench.py").write_text("x = 1\n")
+    _git(tmp_path, "add", "bench.py")
+    subject = "a subject long enough to be cut where the label would pass seventy characters"
+    _git(tmp_path, "commit", "-q", "-m", subject)
+    short_hash = _git(tmp_path, "log", "-1", "--format=%h")
+    (tmp_path / "results.md").write_text("an untracked file is not a change to what runs\n")
+    assert commit_of(tmp_path) == short_hash
+    labelled = commit_of(tmp_path, subject=True)
+    assert labelled == f"{short_hash} {subject}"[:67] + "..."
+    (tmp_path / "bench.py").write_text("x = 2\n")
+    assert commit_of(tmp_path) == f"{short_hash} with changes"
+    assert commit_of(tmp_path, subject=True).startswith(f"{short_hash} with changes a subject")

@@ -31,15 +31,23 @@ def write_page(path: Path, lines: list[str]) -> None:
 
 def commit_of(tree: Path, subject: bool = False) -> str:
     """The short hash of ``tree``'s checked-out commit, with its subject (cut to 70
-    characters) if ``subject``: how a page names the trees it measured."""
+    characters) if ``subject``: how a page names the trees it measured. A tree whose
+    tracked files differ from that commit is named ``<hash> with changes``: what was
+    measured is not the commit."""
+    log = ["log", "-1", "--format=%h %s" if subject else "--format=%h"]
+    line = _git(tree, *log) or "not a git checkout"
+    if line != "not a git checkout" and _git(tree, "status", "--porcelain", "--untracked-files=no"):
+        short_hash, _, rest = line.partition(" ")
+        line = f"{short_hash} with changes" + (f" {rest}" if rest else "")
+    return line if len(line) <= 70 else line[:67] + "..."
+
+
+def _git(tree: Path, *arguments: str) -> str:
+    """What ``git -C tree arguments`` prints, stripped; "" if it fails or git is missing."""
     try:
         result = subprocess.run(
-            ["git", "-C", str(tree), "log", "-1", "--format=%h %s" if subject else "--format=%h"],
-            capture_output=True,
-            text=True,
-            check=False,
+            ["git", "-C", str(tree), *arguments], capture_output=True, text=True, check=False
         )
     except OSError:  # no git on this machine
-        return "not a git checkout"
-    line = result.stdout.strip() or "not a git checkout"
-    return line if len(line) <= 70 else line[:67] + "..."
+        return ""
+    return result.stdout.strip() if result.returncode == 0 else ""
