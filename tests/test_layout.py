@@ -15,6 +15,7 @@ from suav_sitl.flight_record import FIELDS, TOPIC_ENERGY, TOPIC_SUN, WIND_NAMES
 from suav_sitl.record import scene, wire
 from suav_sitl.record.layout import Bytes, Double, Layout, Timestamp, encode_rows, string_table
 from suav_sitl.record.steps import (
+    STEP,
     StepEncoder,
     _record_names,
     frame_transform,
@@ -287,3 +288,12 @@ def test_a_time_without_a_log_time_is_refused(t, message):
         )
     with pytest.raises(ValueError, match=message):
         encoder.encode_frames([(t, b"junk", "uplink", None, None, None, None)], 4, 0)
+
+
+def test_a_queued_step_of_the_wrong_size_is_refused_before_its_fix_is_filled_in():
+    """A step that lacks its fix has it filled in at the fix's columns: the size is checked
+    first, so the error says what is wrong instead of an index out of range."""
+    encoder = StepEncoder(SCENARIO, shadow_update=0.01, origin=ORIGIN)
+    short = (STEP, (0.0,) * 5, (None, None, None))
+    with pytest.raises(ValueError, match="numbers, not 5"):
+        encoder.encode_steps([short], tuple(range(8)), [0] * 8)

@@ -266,15 +266,16 @@ class _RecorderObserver:
             return
         t0, directions, events = self.t0, self.directions, self._frames
         self._frames = []
-        self._rows += [
+        rows = [
             (sim_time - t0 if sim_time > t0 else 0.0, raw, directions[side], name, msg_id,
              None, None)
             for side, name, msg_id, sim_time, _, raw, _ in events
         ]  # fmt: skip
+        self._rows += rows
         self._texts += [
-            (e.sim_time - t0 if e.sim_time > t0 else 0.0, e.message.text)
-            for e in events
-            if e.name == "STATUSTEXT" and e.direction == "rx"
+            (row[0], event.message.text)
+            for event, row in zip(events, rows, strict=True)
+            if event.name == "STATUSTEXT" and event.direction == "rx"
         ]
 
     def _record_step(self, state) -> None:

@@ -353,11 +353,11 @@ class StepEncoder:
         message of :func:`step_layout`), numbered from ``sequences``; their log times [ns],
         int64; and (log time, sun) where the shadow scene is to be redrawn."""
         numbers = _numbers([step[1] for step in steps])
+        if numbers.shape[1] != len(_AT):  # before the fixes are filled in at their columns
+            raise ValueError(f"a queued step has {len(_AT)} numbers, not {numbers.shape[1]}")
         lacking = [k for k, step in enumerate(steps) if step[2] is not None]
         if lacking:
             self._fill_fixes(numbers, [steps[k][2] for k in lacking], lacking)
-        if numbers.shape[1] != len(_AT):
-            raise ValueError(f"a queued step has {len(_AT)} numbers, not {numbers.shape[1]}")
         rows, log_times, flags, casters, windy, redraws = _prepare_steps(
             numbers,
             self.origin,
